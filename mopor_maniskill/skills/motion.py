@@ -1,0 +1,113 @@
+"""Low-level base motion through the env's ``pd_base_pos`` controller.
+
+The base target advances toward each waypoint by at most ``speed_m_s * dt`` per control step
+(and the heading turns toward the direction of travel), so the base really moves under physics
+and collides with what is in its way; metres travelled are measured from the base poses the
+simulator reports, not from the waypoints.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+
+__all__ = ["MotionResult", "base_pose", "drive_along", "turn_to", "hold"]
+
+
+@dataclass(frozen=True)
+class MotionResult:
+    """What a motion did: metres the base travelled, control steps used, whether it arrived."""
+
+    traversal_m: float
+    steps: int
+    reached: bool
+    final_pose: tuple[float, float, float]
+
+
+def base_pose(env) -> np.ndarray:
+    """(x, y, yaw) of the agent base."""
+    return env.unwrapped.agent.robot.get_qpos()[0, :3].cpu().numpy().astype(float)
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def _step(env, target: np.ndarray):
+    return env.step(target.astype(np.float32))
+
+
+def drive_along(env, waypoints: Sequence[Sequence[float]], speed_m_s: float = 1.0, turn_rad_s: float = 2.0,
+                tolerance_m: float = 0.05, max_steps: int = 5000,
+                on_step: Callable[[object], None] | None = None) -> MotionResult:
+    """Follow ``waypoints`` [(x, y), ...] with the base; ``on_step(obs)`` sees every observation."""
+    u = env.unwrapped
+    if u.control_mode != "pd_base_pos":
+        raise RuntimeError(f"drive_along needs control_mode='pd_base_pos' (env has {u.control_mode!r})")
+    dt = 1.0 / u.control_freq
+    pose = base_pose(env)
+    target = pose.copy()
+    travelled = 0.0
+    steps = 0
+    last = pose[:2].copy()
+    for wp in waypoints:
+        wp = np.asarray(wp[:2], dtype=float)
+        while steps < max_steps:
+            delta = wp - target[:2]
+            dist = float(np.linalg.norm(delta))
+            if dist > 1e-6:
+                heading = math.atan2(delta[1], delta[0])
+                dyaw = _wrap(heading - target[2])
+                max_turn = turn_rad_s * dt
+                target[2] = target[2] + float(np.clip(dyaw, -max_turn, max_turn))
+                # translate while turning only once roughly facing the way
+                if abs(dyaw) < math.radians(60):
+                    move = min(dist, speed_m_s * dt)
+                    target[:2] = target[:2] + delta / dist * move
+            obs, *_ = _step(env, target)
+            steps += 1
+            p = base_pose(env)
+            travelled += float(np.linalg.norm(p[:2] - last))
+            last = p[:2].copy()
+            if on_step is not None:
+                on_step(obs)
+            if dist <= 1e-6 and float(np.linalg.norm(p[:2] - wp)) <= tolerance_m:
+                break
+    p = base_pose(env)
+    reached = bool(len(waypoints) == 0 or float(np.linalg.norm(p[:2] - np.asarray(waypoints[-1][:2]))) <= tolerance_m * 2)
+    return MotionResult(travelled, steps, reached, (float(p[0]), float(p[1]), float(p[2])))
+
+
+def turn_to(env, yaw: float, turn_rad_s: float = 2.0, max_steps: int = 200,
+            on_step: Callable[[object], None] | None = None) -> MotionResult:
+    """Rotate the base in place to heading ``yaw``."""
+    u = env.unwrapped
+    dt = 1.0 / u.control_freq
+    pose = base_pose(env)
+    target = pose.copy()
+    steps = 0
+    while steps < max_steps:
+        dyaw = _wrap(yaw - target[2])
+        target[2] += float(np.clip(dyaw, -turn_rad_s * dt, turn_rad_s * dt))
+        obs, *_ = _step(env, target)
+        steps += 1
+        if on_step is not None:
+            on_step(obs)
+        if abs(_wrap(yaw - base_pose(env)[2])) < 0.03:
+            break
+    p = base_pose(env)
+    return MotionResult(0.0, steps, abs(_wrap(yaw - p[2])) < 0.05, (float(p[0]), float(p[1]), float(p[2])))
+
+
+def hold(env, steps: int, on_step: Callable[[object], None] | None = None):
+    """Keep the base where it is for ``steps`` control steps (lets physics settle)."""
+    target = base_pose(env)
+    obs = None
+    for _ in range(steps):
+        obs, *_ = _step(env, target)
+        if on_step is not None:
+            on_step(obs)
+    return obs

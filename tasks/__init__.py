@@ -1,0 +1,9 @@
+"""ManiSkill side of mopor-maniskill: the agent, the apartment scene builder and the env.
+
+Importing this package registers the ``mopor_base`` agent and the ``MoPOR-Rearrange-v1`` env.
+"""
+
+from .agents.mobile_base import MoPORBase  # noqa: F401  (registers the agent)
+from .envs.rearrange import MoPORRearrangeEnv  # noqa: F401  (registers the env)
+
+__all__ = ["MoPORBase", "MoPORRearrangeEnv"]

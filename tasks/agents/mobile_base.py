@@ -1,0 +1,78 @@
+"""The MoPOR agent: a holonomic mobile base with a head-height RGB-D camera.
+
+Virtual joints ``root_x_axis_joint`` / ``root_y_axis_joint`` (prismatic) and
+``root_z_rotation_joint`` (continuous yaw) under a fixed root, as in ManiSkill's mobile robots.
+No arm: objects are carried by a scripted "magic" grasp implemented by the env (kinematic
+attach to ``hold_link``), the abstraction used by task-planning work.
+
+Control modes:
+
+- ``pd_base_vel`` (default): ego-frame velocities ``(vx, vy, wz)`` in m/s and rad/s.
+- ``pd_base_pos``: absolute base targets ``(x, y, yaw)`` in the world frame.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+
+import numpy as np
+import sapien
+
+from mani_skill.agents.base_agent import BaseAgent, Keyframe
+from mani_skill.agents.controllers import PDBaseVelControllerConfig, PDJointPosControllerConfig
+from mani_skill.agents.registration import register_agent
+from mani_skill.sensors.camera import CameraConfig
+
+CAMERA_UID = "head_camera"
+CAMERA_FOV_RAD = float(np.deg2rad(90.0))
+CAMERA_HEIGHT_M = 1.3
+CAMERA_PITCH_RAD = 0.4363
+BASE_RADIUS_M = 0.22
+MAX_LINEAR_SPEED = 1.0
+MAX_ANGULAR_SPEED = 2.0
+
+
+def _urdf_path() -> str:
+    return str(resources.files("mopor_maniskill.tasks.assets").joinpath("mopor_base.urdf"))
+
+
+@register_agent()
+class MoPORBase(BaseAgent):
+    """Holonomic base + head RGB-D camera (``head_camera``, 90 degree FOV, 1.3 m high, 25 degrees down)."""
+
+    uid = "mopor_base"
+    urdf_path = _urdf_path()
+    fix_root_link = True
+    disable_self_collisions = True
+    base_joint_names = ["root_x_axis_joint", "root_y_axis_joint", "root_z_rotation_joint"]
+    keyframes = dict(rest=Keyframe(pose=sapien.Pose(), qpos=np.zeros(3)))
+    camera_width = 128
+    camera_height = 128
+
+    @property
+    def _sensor_configs(self):
+        return [CameraConfig(
+            uid=CAMERA_UID, pose=sapien.Pose(), width=self.camera_width, height=self.camera_height,
+            fov=CAMERA_FOV_RAD, near=0.05, far=20.0, entity_uid="camera_link")]
+
+    @property
+    def _controller_configs(self):
+        vel = PDBaseVelControllerConfig(
+            self.base_joint_names, lower=[-MAX_LINEAR_SPEED, -MAX_LINEAR_SPEED, -MAX_ANGULAR_SPEED],
+            upper=[MAX_LINEAR_SPEED, MAX_LINEAR_SPEED, MAX_ANGULAR_SPEED], damping=1000, force_limit=1000)
+        pos = PDJointPosControllerConfig(
+            self.base_joint_names, lower=None, upper=None, stiffness=4000, damping=1000,
+            force_limit=2000, normalize_action=False)
+        return dict(pd_base_vel=dict(base=vel), pd_base_pos=dict(base=pos))
+
+    @property
+    def hold_link(self):
+        return self.robot.links_map["hold_link"]
+
+    @property
+    def base_link(self):
+        return self.robot.links_map["base_link"]
+
+    def base_pose2d(self) -> np.ndarray:
+        """(x, y, yaw) of the base from the virtual joints, shape (num_envs, 3)."""
+        return self.robot.get_qpos()[:, :3].cpu().numpy()

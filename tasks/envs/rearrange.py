@@ -1,0 +1,273 @@
+"""MoPOR-Rearrange-v1: multi-room object rearrangement under partial observability."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import sapien
+import torch
+
+from mani_skill.envs.sapien_env import BaseEnv
+from mani_skill.sensors.camera import CameraConfig
+from mani_skill.utils import sapien_utils
+from mani_skill.utils.registration import register_env
+from mani_skill.utils.structs.pose import Pose
+
+from mopor_maniskill.core.default_episode import default_episode
+from mopor_maniskill.core.episode import EpisodeSpec, EpisodeSpecError, load_episode
+
+from ..agents.mobile_base import CAMERA_UID, MoPORBase
+from ..scene.apartment import ApartmentSceneBuilder, SegmentInfo, yaw_quat
+
+SUCCESS_THRESHOLD_M = 0.10
+PHASES = ("goal", "current")
+
+__all__ = ["MoPORRearrangeEnv", "SUCCESS_THRESHOLD_M"]
+
+
+@register_env("MoPOR-Rearrange-v1", max_episode_steps=100_000)
+class MoPORRearrangeEnv(BaseEnv):
+    """**Task Description:**
+    Restore a multi-room apartment to its tidy goal state. The agent (a holonomic mobile base
+    with a head-height RGB-D camera and a scripted magic grasp) first sees the tidy *goal*
+    state (``reset(options={"phase": "goal"})``), then the shuffled *current* state (the default
+    phase). Some misplaced objects are out of view (P.O.) and some sit inside closed articulated
+    receptacles (F.O.: fridges, cabinets, wardrobes with revolute doors; dressers, nightstands,
+    TV stands with prismatic drawers). Swapped objects and blocked goals occur.
+
+    **Randomizations:**
+    - the episode comes from ``episode=`` (an EpisodeSpec dict or JSON path); else from
+      ``layout_seed=``; else the reset seed picks a default episode
+      (:func:`mopor_maniskill.core.default_episode.default_episode`): room sizes and types,
+      doorways, furniture, object categories, sizes and placements, the agent's start pose
+    - nothing else is random: the same episode always gives the same scene and first frame
+
+    **Success Conditions:**
+    - every object's centre is within 0.10 m of its goal position (receptacle-relative for
+      objects on a drawer, which moves with its joint); objects that start at their goal must
+      stay there
+
+    **Segmentation:** ``env.unwrapped.segment_table`` maps each segmentation id to a
+    :class:`SegmentInfo` (kind object / receptacle / wall / floor / agent, id, category, room).
+    """
+
+    SUPPORTED_ROBOTS = ["mopor_base"]
+    SUPPORTED_OBS_MODES = ("state", "state_dict", "none", "sensor_data", "any_textures", "pointcloud",
+                           "rgb", "depth", "segmentation", "rgbd", "rgb+depth", "rgb+depth+segmentation",
+                           "rgb+segmentation", "depth+segmentation")
+    agent: MoPORBase
+
+    def __init__(self, *args, episode: str | dict | None = None, layout_seed: int | None = None,
+                 n_rooms: int = 4, n_objects: int = 12, asset_tier: str = "primitive",
+                 camera_width: int = 128, camera_height: int = 128, robot_uids: str = "mopor_base",
+                 **kwargs):
+        if asset_tier not in ("primitive", "real"):
+            raise ValueError(f"asset_tier must be 'primitive' or 'real', got {asset_tier!r}")
+        self.asset_tier = asset_tier
+        self._n_rooms = int(n_rooms)
+        self._n_objects = int(n_objects)
+        if episode is not None:
+            self._episode_mode = "fixed"
+            self._spec = self._coerce_episode(episode)
+        elif layout_seed is not None:
+            self._episode_mode = "fixed"
+            self._spec = default_episode(int(layout_seed), n_rooms=self._n_rooms, n_objects=self._n_objects)
+        else:
+            self._episode_mode = "seed"
+            self._spec = default_episode(0, n_rooms=self._n_rooms, n_objects=self._n_objects)
+        self._phase = "current"
+        self._held: str | None = None
+        self.scene_builder: ApartmentSceneBuilder | None = None
+        self.segment_table: dict[int, SegmentInfo] = {}
+        sensor_configs = dict(kwargs.pop("sensor_configs", {}) or {})
+        sensor_configs.setdefault("width", int(camera_width))
+        sensor_configs.setdefault("height", int(camera_height))
+        kwargs.setdefault("sim_backend", "physx_cpu")
+        super().__init__(*args, robot_uids=robot_uids, sensor_configs=sensor_configs, **kwargs)
+
+    # ------------------------------------------------------------------ episode handling
+    @staticmethod
+    def _coerce_episode(episode) -> EpisodeSpec:
+        if isinstance(episode, EpisodeSpec):
+            return episode
+        if isinstance(episode, dict):
+            return EpisodeSpec.from_dict(episode, "<episode dict>")
+        if isinstance(episode, (str, Path)):
+            return load_episode(episode)
+        raise EpisodeSpecError("<episode>", "", "an EpisodeSpec, a dict or a JSON path", episode)
+
+    @property
+    def episode_spec(self) -> EpisodeSpec:
+        """The EpisodeSpec the scene was built from."""
+        return self._spec
+
+    @property
+    def phase(self) -> str:
+        return self._phase
+
+    def reset(self, seed=None, options=None):
+        options = dict(options or {})
+        phase = options.pop("phase", "current")
+        if phase not in PHASES:
+            raise ValueError(f"options['phase'] must be one of {PHASES}, got {phase!r}")
+        new_spec = None
+        if "episode" in options:
+            new_spec = self._coerce_episode(options.pop("episode"))
+            self._episode_mode = "fixed"
+        elif self._episode_mode == "seed" and seed is not None and getattr(self, "_reconfig_counter", None) is not None:
+            s = int(seed[0] if isinstance(seed, (list, tuple, np.ndarray)) else seed)
+            if s != self._spec.seed:
+                new_spec = default_episode(s, n_rooms=self._n_rooms, n_objects=self._n_objects)
+        if new_spec is not None and new_spec != self._spec:
+            self._spec = new_spec
+            options["reconfigure"] = True
+        self._phase = phase
+        return super().reset(seed=seed, options=options)
+
+    # ------------------------------------------------------------------ ManiSkill hooks
+    def _load_agent(self, options: dict):
+        s = self._spec.agent_start
+        super()._load_agent(options, sapien.Pose(p=[0, 0, 0]))
+        _ = s
+
+    def _load_scene(self, options: dict):
+        self.scene_builder = ApartmentSceneBuilder(self, self._spec, self.asset_tier)
+        self.scene_builder.build()
+        self._held = None
+
+    def _after_reconfigure(self, options):
+        super()._after_reconfigure(options)
+        table = self.scene_builder.segment_table()
+        for link in self.agent.robot.links:
+            table[int(link._objs[0].entity.per_scene_id)] = SegmentInfo("agent", "agent", link.name, "")
+        self.segment_table = table
+
+    def _load_lighting(self, options: dict):
+        self.scene.set_ambient_light([0.45, 0.45, 0.45])
+        self.scene.add_directional_light([0.3, 0.2, -1.0], [0.7, 0.7, 0.7], shadow=False)
+        self.scene.add_directional_light([-0.3, -0.4, -1.0], [0.25, 0.25, 0.25], shadow=False)
+
+    def _initialize_episode(self, env_idx: torch.Tensor, options: dict):
+        self._held = None
+        self.scene_builder.initialize(self._phase)
+        s = self._spec.agent_start
+        self.agent.robot.set_qpos(torch.tensor([[s.x, s.y, s.yaw]], dtype=torch.float32))
+        self.agent.robot.set_qvel(torch.zeros((1, 3)))
+        self.agent.controller.reset()
+
+    @property
+    def _default_sensor_configs(self):
+        return []
+
+    @property
+    def _default_human_render_camera_configs(self):
+        x0, y0, x1, y1 = self._spec.layout.bounds
+        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+        fov = 1.0
+        span = max(x1 - x0, (y1 - y0)) / 2 + 0.5
+        height = span / math.tan(fov / 2) + 0.5
+        pose = sapien_utils.look_at(eye=[cx, cy - 0.01, height], target=[cx, cy, 0.0])
+        return CameraConfig("top_down", pose, 512, 512, fov, 0.1, height + 5.0)
+
+    def _before_control_step(self):
+        self._follow_held()
+
+    def _after_simulation_step(self):
+        self._follow_held()
+
+    # ------------------------------------------------------------------ magic grasp
+    @property
+    def held_object(self) -> str | None:
+        """Id of the object the agent carries, or None."""
+        return self._held
+
+    def attach(self, object_id: str) -> None:
+        """Scripted grasp: the object becomes kinematic and follows the agent's ``hold_link``."""
+        if self._held is not None:
+            raise RuntimeError(f"already holding {self._held!r}")
+        actor = self.scene_builder.objects[object_id]
+        for body in actor._bodies:
+            body.kinematic = True
+        self._held = object_id
+        self._follow_held()
+
+    def detach(self, position: tuple[float, float, float], yaw: float = 0.0) -> None:
+        """Release the held object at ``position`` (world, box centre) and hand it back to physics."""
+        if self._held is None:
+            raise RuntimeError("not holding anything")
+        actor = self.scene_builder.objects[self._held]
+        actor.set_pose(Pose.create_from_pq(torch.tensor([position], dtype=torch.float32),
+                                           torch.tensor([yaw_quat(yaw)], dtype=torch.float32)))
+        for body in actor._bodies:
+            body.kinematic = False
+            body.wake_up()
+        actor.set_linear_velocity(torch.zeros((1, 3)))
+        actor.set_angular_velocity(torch.zeros((1, 3)))
+        self._held = None
+
+    def _follow_held(self):
+        if self._held is None:
+            return
+        actor = self.scene_builder.objects[self._held]
+        actor.set_pose(self.agent.hold_link.pose)
+
+    # ------------------------------------------------------------------ articulation helpers
+    def set_receptacle_open(self, receptacle_id: str, fraction: float, joint: str | None = None) -> None:
+        """Drive a receptacle's joints (or one ``joint``) toward ``fraction`` of their open limit."""
+        rec = self._spec.receptacle(receptacle_id)
+        if not rec.articulated:
+            raise ValueError(f"receptacle {receptacle_id} is not articulated")
+        art = self.scene_builder.receptacles[receptacle_id]
+        for j in rec.joints:
+            if joint is None or j.name == joint:
+                art.joints_map[j.name].set_drive_target(j.lower + fraction * (j.upper - j.lower))
+
+    def receptacle_qpos(self, receptacle_id: str) -> np.ndarray:
+        art = self.scene_builder.receptacles[receptacle_id]
+        return art.get_qpos()[0].cpu().numpy()
+
+    # ------------------------------------------------------------------ evaluation
+    def object_positions(self) -> dict[str, np.ndarray]:
+        return {oid: a.pose.p[0].cpu().numpy() for oid, a in self.scene_builder.objects.items()}
+
+    def goal_positions_now(self) -> dict[str, np.ndarray]:
+        """Goal positions in the world given the receptacles' current joint positions."""
+        out = {}
+        for o in self._spec.objects:
+            rec = self._spec.receptacle(o.goal.receptacle_id)
+            link_T = self.scene_builder.surface_link_pose(rec.id, o.goal.surface_id)
+            c, s = math.cos(rec.pose.yaw), math.sin(rec.pose.yaw)
+            rec_T = np.array([[c, -s, 0, rec.pose.x], [s, c, 0, rec.pose.y], [0, 0, 1, 0], [0, 0, 0, 1]])
+            local = np.linalg.inv(rec_T) @ np.array([*o.goal.position, 1.0])
+            out[o.id] = (link_T @ local)[:3]
+        return out
+
+    def evaluate(self):
+        pos = self.object_positions()
+        goal = self.goal_positions_now()
+        at_goal = 0
+        for oid in pos:
+            if oid != self._held and np.linalg.norm(pos[oid] - goal[oid]) <= SUCCESS_THRESHOLD_M:
+                at_goal += 1
+        n = len(pos)
+        return dict(
+            success=torch.tensor([at_goal == n], dtype=torch.bool),
+            num_objects_at_goal=torch.tensor([at_goal], dtype=torch.int32),
+            num_misplaced=torch.tensor([n - at_goal], dtype=torch.int32),
+        )
+
+    def _get_obs_extra(self, info: dict):
+        q = self.agent.robot.get_qpos()[:, :3]
+        obs = dict(base_pose=q, holding=torch.tensor([[self._held is not None]], dtype=torch.bool))
+        if "state" in self.obs_mode:
+            obs["object_positions"] = torch.stack([a.pose.p[0] for a in self.scene_builder.objects.values()])[None]
+        return obs
+
+    def compute_dense_reward(self, obs: Any, action: torch.Tensor, info: dict):
+        return -info["num_misplaced"].float()
+
+    def compute_normalized_dense_reward(self, obs: Any, action: torch.Tensor, info: dict):
+        return 1.0 - info["num_misplaced"].float() / max(1, len(self._spec.objects))
