@@ -101,7 +101,7 @@ OBJECT_CATEGORIES: dict[str, ObjectCategory] = {c.name: c for c in [
     _O("wine_glass", (0.08, 0.08, 0.16), (0.08, 0.08, 0.18), 0.2, "cylinder", (0.8, 0.9, 0.95), _p("dining_room|sideboard:3, kitchen|kitchen_cabinet:3"), _DISH_MIS),
     _O("pitcher", (0.12, 0.12, 0.17), (0.13, 0.13, 0.18), 0.6, "cylinder", (0.3, 0.4, 0.8), _DISH_TIDY, _DISH_MIS, "019_pitcher_base"),
     _O("kettle", (0.17, 0.14, 0.17), (0.19, 0.15, 0.18), 1.0, "cylinder", (0.7, 0.7, 0.75), _p("kitchen|counter:5"), _DISH_MIS),
-    _O("frying_pan", (0.26, 0.26, 0.05), (0.28, 0.28, 0.06), 1.2, "cylinder", (0.15, 0.15, 0.15), _p("kitchen|kitchen_cabinet:4, kitchen|counter"), _DISH_MIS, "028_skillet_lid"),
+    _O("frying_pan", (0.26, 0.26, 0.05), (0.28, 0.28, 0.06), 1.2, "cylinder", (0.15, 0.15, 0.15), _p("kitchen|kitchen_cabinet:4, kitchen|counter"), _DISH_MIS),
     _O("spatula", (0.30, 0.07, 0.03), (0.33, 0.08, 0.03), 0.1, "box", (0.2, 0.2, 0.2), _p("kitchen|kitchen_cabinet:3, kitchen|counter:2"), _DISH_MIS, "033_spatula"),
     _O("cutting_board", (0.35, 0.25, 0.02), (0.40, 0.28, 0.025), 0.8, "box", (0.7, 0.5, 0.3), _p("kitchen|counter:3, kitchen|kitchen_cabinet:2"), _DISH_MIS),
     _O("dish_sponge", (0.09, 0.06, 0.03), (0.10, 0.07, 0.04), 0.02, "box", (0.9, 0.9, 0.2), _p("kitchen|kitchen_sink:5"), _TOILETRY_MIS, "026_sponge"),

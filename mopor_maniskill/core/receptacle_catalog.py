@@ -69,11 +69,11 @@ RECEPTACLE_CATEGORIES: dict[str, ReceptacleCategory] = {c.name: c for c in [
     _C("bathroom_sink", "vanity", (0.80, 0.50, 0.85), (1.00, 0.55, 0.88), sh3d_name="washbasin"),
     _C("toilet", "toilet", (0.40, 0.65, 0.75), (0.45, 0.70, 0.80), sh3d_name="toilet"),
     _C("bathtub", "tub", (1.50, 0.70, 0.55), (1.70, 0.75, 0.60), sh3d_name="bath"),
-    _C("towel_shelf", "open_shelf", (0.50, 0.30, 1.20), (0.60, 0.35, 1.40), params={"n_shelves": 3}, sh3d_name="shelf"),
+    _C("towel_shelf", "open_shelf", (0.50, 0.30, 1.20), (0.60, 0.35, 1.40), params={"n_shelves": 4}, sh3d_name="shelf"),
     # laundry / hallway
     _C("shoe_cabinet", "cabinet", (0.80, 0.35, 0.90), (1.00, 0.40, 1.00), params={"n_doors": 2, "n_shelves": 2}, sh3d_name="shoe"),
     _C("console_table", "table", (0.90, 0.35, 0.78), (1.10, 0.40, 0.82), sh3d_name="console"),
-    _C("laundry_shelf", "open_shelf", (0.80, 0.40, 1.50), (1.00, 0.45, 1.70), params={"n_shelves": 3}, sh3d_name="shelf"),
+    _C("laundry_shelf", "open_shelf", (0.80, 0.40, 1.50), (1.00, 0.45, 1.70), params={"n_shelves": 4}, sh3d_name="shelf"),
 ]}
 
 # Which receptacles furnish each room type, in priority order (first ones are placed first and

@@ -23,11 +23,9 @@ from mani_skill.agents.controllers import PDBaseVelControllerConfig, PDJointPosC
 from mani_skill.agents.registration import register_agent
 from mani_skill.sensors.camera import CameraConfig
 
+from mopor_maniskill.core.agent_model import CAMERA_FAR_M, CAMERA_FOV_RAD, CAMERA_NEAR_M
+
 CAMERA_UID = "head_camera"
-CAMERA_FOV_RAD = float(np.deg2rad(90.0))
-CAMERA_HEIGHT_M = 1.3
-CAMERA_PITCH_RAD = 0.4363
-BASE_RADIUS_M = 0.22
 MAX_LINEAR_SPEED = 1.0
 MAX_ANGULAR_SPEED = 2.0
 
@@ -53,7 +51,7 @@ class MoPORBase(BaseAgent):
     def _sensor_configs(self):
         return [CameraConfig(
             uid=CAMERA_UID, pose=sapien.Pose(), width=self.camera_width, height=self.camera_height,
-            fov=CAMERA_FOV_RAD, near=0.05, far=20.0, entity_uid="camera_link")]
+            fov=CAMERA_FOV_RAD, near=CAMERA_NEAR_M, far=CAMERA_FAR_M, entity_uid="camera_link")]
 
     @property
     def _controller_configs(self):

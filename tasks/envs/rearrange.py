@@ -231,18 +231,43 @@ class MoPORRearrangeEnv(BaseEnv):
 
     # ------------------------------------------------------------------ evaluation
     def object_positions(self) -> dict[str, np.ndarray]:
-        return {oid: a.pose.p[0].cpu().numpy() for oid, a in self.scene_builder.objects.items()}
+        """World positions of every object's box centre."""
+        objs = self.scene_builder.objects
+        if not self.gpu_sim_enabled:  # fast path: read the SAPIEN entity poses directly
+            return {oid: np.asarray(a._objs[0].pose.p, dtype=np.float64) for oid, a in objs.items()}
+        return {oid: a.pose.p[0].cpu().numpy() for oid, a in objs.items()}
 
-    def goal_positions_now(self) -> dict[str, np.ndarray]:
-        """Goal positions in the world given the receptacles' current joint positions."""
-        out = {}
+    def _goal_table(self):
+        """Per object: (link key or None, local goal point); cached per scene build."""
+        if getattr(self, "_goal_cache_for", None) is self.scene_builder:
+            return self._goal_cache
+        static, moving = {}, {}
         for o in self._spec.objects:
             rec = self._spec.receptacle(o.goal.receptacle_id)
-            link_T = self.scene_builder.surface_link_pose(rec.id, o.goal.surface_id)
-            c, s = math.cos(rec.pose.yaw), math.sin(rec.pose.yaw)
-            rec_T = np.array([[c, -s, 0, rec.pose.x], [s, c, 0, rec.pose.y], [0, 0, 1, 0], [0, 0, 0, 1]])
-            local = np.linalg.inv(rec_T) @ np.array([*o.goal.position, 1.0])
-            out[o.id] = (link_T @ local)[:3]
+            surf = rec.surface(o.goal.surface_id)
+            if rec.articulated and surf.link != "body":
+                c, si = math.cos(rec.pose.yaw), math.sin(rec.pose.yaw)
+                rec_T = np.array([[c, -si, 0, rec.pose.x], [si, c, 0, rec.pose.y], [0, 0, 1, 0], [0, 0, 0, 1]])
+                local = np.linalg.inv(rec_T) @ np.array([*o.goal.position, 1.0])
+                moving[o.id] = ((rec.id, surf.link), local)
+            else:
+                static[o.id] = np.array(o.goal.position, dtype=np.float64)
+        self._goal_cache = (static, moving)
+        self._goal_cache_for = self.scene_builder
+        return self._goal_cache
+
+    def goal_positions_now(self) -> dict[str, np.ndarray]:
+        """Goal positions in the world given the receptacles' current joint positions.
+
+        Goals on a drawer move with the drawer (receptacle-relative success)."""
+        static, moving = self._goal_table()
+        out = dict(static)
+        link_T = {}
+        for oid, (key, local) in moving.items():
+            if key not in link_T:
+                link_T[key] = self.scene_builder.receptacles[key[0]].links_map[key[1]].pose \
+                    .to_transformation_matrix()[0].cpu().numpy()
+            out[oid] = (link_T[key] @ local)[:3]
         return out
 
     def evaluate(self):

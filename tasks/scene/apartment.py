@@ -22,7 +22,7 @@ from mopor_maniskill.core.furniture import BoxPart, FurnitureModel, build_furnit
 from mopor_maniskill.core.object_catalog import object_category
 from mopor_maniskill.core.receptacle_catalog import receptacle_category
 
-from .walls import wall_segments
+from mopor_maniskill.core.walls import wall_segments
 
 AssetTier = Literal["primitive", "real"]
 
@@ -186,7 +186,10 @@ class ApartmentSceneBuilder:
     def _real_furniture_visual(self, rec: ReceptacleSpec) -> str | None:
         if self._real is None:
             return None
-        vis = self._real.furniture_visual(rec.category, rec.size)
+        from mopor_maniskill.tasks.assets.real import SURFACE_FIT_CATEGORIES
+
+        fit = "surface" if rec.category in SURFACE_FIT_CATEGORIES else "box"
+        vis = self._real.furniture_visual(rec.category, rec.size, fit=fit)
         return None if vis is None else vis.path
 
     def _build_object(self, obj) -> None:
@@ -200,7 +203,8 @@ class ApartmentSceneBuilder:
         b.add_box_collision(half_size=[sx / 2, sy / 2, sz / 2], material=phys, density=density)
         visual = None
         if self._real is not None and cat.ycb:
-            visual = self._real.object_visual(obj.category, obj.size).path
+            vis = self._real.object_visual(obj.category, obj.size)  # None: no scan fits this size
+            visual = None if vis is None else vis.path
         if visual is not None:
             b.add_visual_from_file(visual)
         elif cat.shape == "sphere":

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from mopor_maniskill.core.episode import Layout
+from .episode import Layout
 
 __all__ = ["WallSegment", "wall_segments"]
 

@@ -1,0 +1,226 @@
+"""Geometric visibility from the agent's head camera (pure numpy ray casting).
+
+The benchmark generator labels every object of an episode as visible / hidden from the agent's
+start pose with this test, and a sim test checks it against the rendered segmentation. To make
+the labels safe, the test is two-sided:
+
+- **visible** needs at least ``min_fraction`` of sample points on the object's rendered shape
+  to project into the image and reach the camera with *over-approximated* occluders (every
+  receptacle part, wall, and the full box of every other object), and an estimated visible
+  area of at least ``min_pixels`` pixels;
+- **hidden** needs *no* sample point on a slightly enlarged box of the object to reach the
+  camera with *under-approximated* occluders (spheres and cylinders replaced by inscribed boxes);
+- everything else is **ambiguous**; the generator re-places such objects instead of guessing.
+
+All boxes are world-axis-aligned (receptacle and object yaws are multiples of 90 degrees).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from .agent_model import CAMERA_FOV_RAD, CAMERA_NEAR_M, camera_pose
+from .episode import EpisodeSpec, ObjectSpec, Placement, Pose2D
+from .furniture import build_furniture
+from .object_catalog import object_category
+from .receptacle_catalog import receptacle_category
+from .walls import wall_segments
+
+__all__ = ["VisibilityConfig", "ObjectVisibility", "scene_boxes", "object_visibility"]
+
+Label = Literal["visible", "hidden", "ambiguous"]
+
+
+@dataclass(frozen=True)
+class VisibilityConfig:
+    """Thresholds of the two-sided test (at the reference resolution)."""
+
+    width: int = 128
+    """Reference image width in pixels."""
+    height: int = 128
+    """Reference image height in pixels."""
+    min_fraction: float = 0.25
+    """Fraction of sample points that must be seen for 'visible'."""
+    min_pixels: float = 6.0
+    """Estimated visible area (pixels) needed for 'visible'."""
+    border_px: float = 1.5
+    """Points closer than this to the image border do not count as seen ('visible' side)."""
+    hidden_margin_m: float = 0.02
+    """The box used for the 'hidden' side is enlarged by this on every side."""
+
+
+@dataclass(frozen=True)
+class ObjectVisibility:
+    """Result for one object: label, fraction of visible sample points, estimated pixels."""
+
+    object_id: str
+    label: Label
+    visible_fraction: float
+    est_pixels: float
+
+
+def _aabb(center, half, yaw) -> np.ndarray:
+    c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
+    hx = c * half[0] + s * half[1]
+    hy = s * half[0] + c * half[1]
+    cx, cy, cz = center
+    return np.array([cx - hx, cy - hy, cz - half[2], cx + hx, cy + hy, cz + half[2]])
+
+
+def _object_boxes(o: ObjectSpec, pl: Placement, inner: bool) -> np.ndarray:
+    """Box of an object's rendered shape (``inner``: inscribed box of a sphere / cylinder)."""
+    sx, sy, sz = o.size
+    shape = object_category(o.category).shape
+    center = (pl.position[0], pl.position[1], pl.position[2])
+    if shape == "sphere":
+        r = min(sx, sy, sz) / 2
+        h = r / math.sqrt(3) if inner else r
+        return _aabb(center, (h, h, h), 0.0)
+    if shape == "cylinder":
+        r = min(sx, sy) / 2
+        h = r / math.sqrt(2) if inner else r
+        return _aabb(center, (h, h, sz / 2), 0.0)
+    return _aabb(center, (sx / 2, sy / 2, sz / 2), pl.yaw)
+
+
+def scene_boxes(spec: EpisodeSpec) -> np.ndarray:
+    """(M, 6) AABBs of walls and every receptacle part with all joints closed."""
+    boxes = []
+    t, h = spec.layout.wall_thickness, spec.layout.wall_height
+    for seg in wall_segments(spec.layout):
+        if seg.axis == "x":
+            boxes.append([seg.lo, seg.coord - t / 2, 0.0, seg.hi, seg.coord + t / 2, h])
+        else:
+            boxes.append([seg.coord - t / 2, seg.lo, 0.0, seg.coord + t / 2, seg.hi, h])
+    for rec in spec.receptacles:
+        cat = receptacle_category(rec.category)
+        model = build_furniture(cat.kind, rec.size, **cat.params)
+        for parts in model.links.values():
+            for p in parts:
+                wx, wy = rec.pose.transform(p.center[0], p.center[1])
+                boxes.append(_aabb((wx, wy, p.center[2]), p.half, rec.pose.yaw))
+    return np.asarray(boxes, dtype=np.float64)
+
+
+def _sample_shape(o: ObjectSpec, pl: Placement, n: int = 5, shrink: float = 0.9) -> np.ndarray:
+    """Points on the rendered shape's surface (no bottom), pulled slightly inward."""
+    sx, sy, sz = o.size
+    shape = object_category(o.category).shape
+    c = np.array(pl.position, dtype=np.float64)
+    if shape == "sphere":
+        r = min(sx, sy, sz) / 2 * shrink
+        th, ph = np.meshgrid(np.linspace(0, 2 * np.pi, 2 * n, endpoint=False), np.linspace(-0.3, 1.4, n))
+        pts = np.stack([np.cos(th) * np.cos(ph), np.sin(th) * np.cos(ph), np.sin(ph)], -1).reshape(-1, 3)
+        return c + r * pts
+    if shape == "cylinder":
+        r = min(sx, sy) / 2 * shrink
+        th, z = np.meshgrid(np.linspace(0, 2 * np.pi, 2 * n, endpoint=False), np.linspace(-0.45, 0.45, n) * sz * shrink / 0.9)
+        side = np.stack([r * np.cos(th), r * np.sin(th), z], -1).reshape(-1, 3)
+        rr, tt = np.meshgrid(np.linspace(0.0, r, 3), np.linspace(0, 2 * np.pi, n, endpoint=False))
+        top = np.stack([rr * np.cos(tt), rr * np.sin(tt), np.full_like(rr, sz / 2 * shrink)], -1).reshape(-1, 3)
+        return c + np.concatenate([side, top])
+    box = _aabb(pl.position, (sx / 2 * shrink, sy / 2 * shrink, sz / 2 * shrink), pl.yaw)
+    return _box_face_points(box, n, include_bottom=False)
+
+
+def _box_face_points(box: np.ndarray, n: int, include_bottom: bool) -> np.ndarray:
+    lo, hi = box[:3], box[3:]
+    u = np.linspace(0.0, 1.0, n)
+    a, b = np.meshgrid(u, u)
+    a, b = a.ravel(), b.ravel()
+    pts = []
+    for axis in range(3):
+        o1, o2 = [k for k in range(3) if k != axis]
+        for side, val in ((0, lo[axis]), (1, hi[axis])):
+            if axis == 2 and side == 0 and not include_bottom:
+                continue
+            p = np.empty((a.size, 3))
+            p[:, axis] = val
+            p[:, o1] = lo[o1] + a * (hi[o1] - lo[o1])
+            p[:, o2] = lo[o2] + b * (hi[o2] - lo[o2])
+            pts.append(p)
+    return np.concatenate(pts)
+
+
+def _project(points: np.ndarray, cam_pos, cam_R, cfg: VisibilityConfig, border: float):
+    """Pixel coordinates and an in-image mask (OpenCV pinhole, SAPIEN camera axes)."""
+    rel = (points - cam_pos) @ cam_R  # columns: forward, left, up
+    fwd, left, up = rel[:, 0], rel[:, 1], rel[:, 2]
+    f = (cfg.height / 2) / math.tan(CAMERA_FOV_RAD / 2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = cfg.width / 2 - f * left / fwd
+        v = cfg.height / 2 - f * up / fwd
+    ok = (fwd > CAMERA_NEAR_M) & (u >= border) & (u <= cfg.width - border) & (v >= border) & (v <= cfg.height - border)
+    return u, v, fwd, ok
+
+
+def _rays_blocked(origin: np.ndarray, targets: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """For each target point, whether the segment camera -> point crosses any box (slab test)."""
+    if len(boxes) == 0 or len(targets) == 0:
+        return np.zeros(len(targets), dtype=bool)
+    d = targets - origin  # (K, 3), parameter t in [0, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / d
+    lo = boxes[None, :, :3]
+    hi = boxes[None, :, 3:]
+    t1 = (lo - origin) * inv[:, None, :]
+    t2 = (hi - origin) * inv[:, None, :]
+    # a zero direction component: inside the slab -> (-inf, inf), outside -> empty
+    par = (d[:, None, :] == 0)
+    inside = (origin >= boxes[None, :, :3]) & (origin <= boxes[None, :, 3:])
+    tmin = np.where(par, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2))
+    tmax = np.where(par, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2))
+    enter = tmin.max(axis=2)
+    leave = tmax.min(axis=2)
+    hit = (enter <= leave) & (leave > 1e-6) & (enter < 1.0 - 1e-4)
+    return hit.any(axis=1)
+
+
+def object_visibility(spec: EpisodeSpec, phase: Literal["current", "goal"] = "current",
+                      agent_pose: Pose2D | None = None, cfg: VisibilityConfig = VisibilityConfig(),
+                      static_boxes: np.ndarray | None = None) -> dict[str, ObjectVisibility]:
+    """Label every object of ``spec`` as visible / hidden / ambiguous from the agent's camera."""
+    pose = agent_pose or spec.agent_start
+    cam_pos, cam_R = camera_pose(pose)
+    static = scene_boxes(spec) if static_boxes is None else static_boxes
+    placements = {o.id: (o.current if phase == "current" else o.goal) for o in spec.objects}
+    outer = {o.id: _object_boxes(o, placements[o.id], inner=False) for o in spec.objects}
+    inner = {o.id: _object_boxes(o, placements[o.id], inner=True) for o in spec.objects}
+    f = (cfg.height / 2) / math.tan(CAMERA_FOV_RAD / 2)
+    out = {}
+    for o in spec.objects:
+        pl = placements[o.id]
+        others_outer = np.array([outer[k] for k in outer if k != o.id]).reshape(-1, 6)
+        others_inner = np.array([inner[k] for k in inner if k != o.id]).reshape(-1, 6)
+        # ---- visible side
+        pts = _sample_shape(o, pl)
+        u, v, depth, ok = _project(pts, cam_pos, cam_R, cfg, cfg.border_px)
+        seen = np.zeros(len(pts), dtype=bool)
+        if ok.any():
+            blocked = _rays_blocked(cam_pos, pts[ok], np.concatenate([static, others_outer]))
+            seen[np.flatnonzero(ok)[~blocked]] = True
+        frac = float(seen.mean())
+        dist = float(np.linalg.norm(np.array(pl.position) - cam_pos))
+        size = float(np.sqrt(o.size[0] * o.size[2] + o.size[1] * o.size[2]) / 1.4)
+        est_px = frac * (f * size / max(dist, 1e-3)) ** 2
+        if frac >= cfg.min_fraction and est_px >= cfg.min_pixels:
+            out[o.id] = ObjectVisibility(o.id, "visible", frac, est_px)
+            continue
+        # ---- hidden side
+        m = cfg.hidden_margin_m
+        box = outer[o.id] + np.array([-m, -m, -m, m, m, m])
+        hp = _box_face_points(box, 6, include_bottom=True)
+        u, v, depth, ok = _project(hp, cam_pos, cam_R, cfg, -1.0)
+        any_seen = False
+        if ok.any():
+            # the object's own support is part of the static boxes; points on the enlarged box's
+            # bottom face sit inside it and are blocked there, which is what rendering does too
+            blocked = _rays_blocked(cam_pos, hp[ok], np.concatenate([static, others_inner]))
+            any_seen = bool((~blocked).any())
+        label: Label = "ambiguous" if any_seen else "hidden"
+        out[o.id] = ObjectVisibility(o.id, label, frac, est_px)
+    return out
