@@ -1,0 +1,60 @@
+"""Saving and loading DSG-CQL checkpoints, with a format/version check and clear errors."""
+
+from __future__ import annotations
+
+import pickle
+from pathlib import Path
+
+import torch
+
+from .dsg import EDGE_FEATURES, NODE_FEATURES
+from .gnn import DSGQNet, QNetConfig
+
+CHECKPOINT_FORMAT = "mopor-dsg-cql"
+CHECKPOINT_VERSION = 1
+DEFAULT_CHECKPOINT = Path(__file__).resolve().parents[1] / "weights" / "dsg_cql.pt"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that this code cannot load; the message names the file and the mismatch."""
+
+
+def save_checkpoint(net: DSGQNet, path: str | Path, meta: dict | None = None) -> Path:
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    torch.save({
+        "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
+        "node_features": list(NODE_FEATURES), "edge_features": list(EDGE_FEATURES),
+        "config": net.config_dict(), "state_dict": net.state_dict(), "meta": meta or {},
+    }, p)
+    return p
+
+
+def load_checkpoint(path: str | Path | None = None) -> tuple[DSGQNet, dict]:
+    """Load a Q-network; raises :class:`CheckpointError` for a wrong format, version, feature
+    layout or parameter shape."""
+    p = Path(path) if path is not None else DEFAULT_CHECKPOINT
+    if not p.is_file():
+        raise CheckpointError(f"{p}: no such checkpoint file (train one with 'mopor planner train')")
+    try:
+        ck = torch.load(p, map_location="cpu", weights_only=True)
+    except (RuntimeError, EOFError, OSError, ValueError, pickle.UnpicklingError) as exc:
+        raise CheckpointError(f"{p}: not a readable torch checkpoint ({type(exc).__name__}: {exc})") from None
+    if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
+        raise CheckpointError(f"{p}: format is {ck.get('format') if isinstance(ck, dict) else type(ck)!r}, expected {CHECKPOINT_FORMAT!r}")
+    if ck.get("version") != CHECKPOINT_VERSION:
+        raise CheckpointError(f"{p}: checkpoint version {ck.get('version')!r}, this code reads version {CHECKPOINT_VERSION}")
+    for key, expected in (("node_features", NODE_FEATURES), ("edge_features", EDGE_FEATURES)):
+        if tuple(ck.get(key, ())) != tuple(expected):
+            raise CheckpointError(f"{p}: {key} {ck.get(key)!r} differ from this code's {list(expected)!r}")
+    try:
+        cfg = QNetConfig(**ck["config"])
+    except TypeError as exc:
+        raise CheckpointError(f"{p}: bad network config {ck.get('config')!r} ({exc})") from None
+    net = DSGQNet(cfg)
+    try:
+        net.load_state_dict(ck["state_dict"], strict=True)
+    except RuntimeError as exc:
+        raise CheckpointError(f"{p}: parameter names/shapes do not match network config {ck['config']!r}: {exc}") from None
+    net.eval()
+    return net, dict(ck.get("meta", {}))

@@ -1,0 +1,304 @@
+"""The optimal full-knowledge reference: an asymmetric TSP over pick -> place chains.
+
+With capacity one, each object is one *chain* (go to its source, carry it to its target). The
+cost of doing chain ``j`` right after chain ``i`` is ``d(target_i, src_j) + d(src_j, target_j)``;
+the first chain costs ``d(agent, src_j) + d(src_j, target_j)``. The order is an open-path ATSP
+from the agent, with precedences for collisions (a blocker before the object it blocks; for a
+swap pair one member goes to a buffer first, the other goes home, then the first goes home).
+
+Exact Held-Karp up to :data:`HELD_KARP_MAX` chains, OR-Tools routing (guided local search, time
+limit) beyond. The assignment relaxation (each chain gets one predecessor, agent included)
+is a cheap lower bound.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from mopor_maniskill.core.planning import PickPlace, PlanningState, PlanningStateError
+
+HELD_KARP_MAX = 12
+
+
+@dataclass(frozen=True)
+class Chain:
+    """One pick-place leg of the oracle's plan: move ``object_index`` from ``src`` to ``dst``."""
+
+    object_index: int
+    src: tuple[float, float]
+    dst: tuple[float, float]
+    to_buffer: bool = False
+
+
+@dataclass(frozen=True)
+class ChainProblem:
+    """ATSP data: ``start[j]`` first-chain costs, ``cost[i, j]`` successor costs, and ``preds[j]``
+    a bitmask of chains that must come before ``j``."""
+
+    start: np.ndarray
+    cost: np.ndarray
+    preds: tuple[int, ...]
+
+    @property
+    def n(self) -> int:
+        return len(self.start)
+
+
+def chain_problem(agent, chains: list[Chain], metric, preds: list[set[int]] | None = None) -> ChainProblem:
+    src = np.array([c.src for c in chains], dtype=np.float64).reshape(-1, 2)
+    dst = np.array([c.dst for c in chains], dtype=np.float64).reshape(-1, 2)
+    carry = np.diag(metric.pairwise(src, dst)) if len(chains) else np.zeros(0)
+    start = metric.pairwise(np.asarray(agent, dtype=np.float64)[None], src)[0] + carry
+    cost = metric.pairwise(dst, src) + carry[None, :]
+    np.fill_diagonal(cost, np.inf)
+    masks = tuple(sum(1 << k for k in (preds[j] if preds else ())) for j in range(len(chains)))
+    return ChainProblem(start, cost, masks)
+
+
+def path_cost(problem: ChainProblem, order) -> float:
+    order = list(order)
+    if sorted(order) != list(range(problem.n)):
+        raise PlanningStateError(f"order {order} is not a permutation of {problem.n} chains")
+    done = 0
+    for j in order:
+        if problem.preds[j] & ~done:
+            return float("inf")
+        done |= 1 << j
+    if not order:
+        return 0.0
+    return float(problem.start[order[0]] + sum(problem.cost[a, b] for a, b in itertools.pairwise(order)))
+
+
+def brute_force(problem: ChainProblem) -> tuple[float, list[int]]:
+    """Exhaustive search (for tests on tiny problems)."""
+    best = (float("inf"), [])
+    for perm in itertools.permutations(range(problem.n)):
+        c = path_cost(problem, perm)
+        if c < best[0]:
+            best = (c, list(perm))
+    return best
+
+
+def held_karp(problem: ChainProblem) -> tuple[float, list[int]]:
+    """Exact dynamic programme over subsets, O(2^n n^2); respects precedences."""
+    n = problem.n
+    if n == 0:
+        return 0.0, []
+    if n > 20:
+        raise PlanningStateError(f"held_karp: {n} chains is too many (2^n states); use ortools_atsp")
+    full = (1 << n) - 1
+    dp = np.full((1 << n, n), np.inf)
+    parent = np.full((1 << n, n), -1, dtype=np.int64)
+    preds = np.array(problem.preds, dtype=np.int64)
+    bits = 1 << np.arange(n)
+    for j in range(n):
+        if preds[j] == 0:
+            dp[bits[j], j] = problem.start[j]
+    cost = problem.cost
+    for mask in range(1, full + 1):
+        row = dp[mask]
+        if not np.isfinite(row).any():
+            continue
+        cand = row[:, None] + cost  # [last, next]
+        best_prev = cand.argmin(0)
+        best = cand[best_prev, np.arange(n)]
+        ks = np.flatnonzero(((mask & bits) == 0) & ((preds & ~mask) == 0))
+        if len(ks) == 0:
+            continue
+        nm = mask | bits[ks]
+        better = best[ks] < dp[nm, ks]
+        dp[nm[better], ks[better]] = best[ks][better]
+        parent[nm[better], ks[better]] = best_prev[ks][better]
+    last = int(dp[full].argmin())
+    total = float(dp[full, last])
+    if not np.isfinite(total):
+        raise PlanningStateError("held_karp: the precedences admit no order (a cycle?)")
+    order = [last]
+    mask = full
+    while True:
+        p = int(parent[mask, last])
+        mask &= ~(1 << last)
+        if p < 0:
+            break
+        order.append(p)
+        last = p
+    return total, order[::-1]
+
+
+def ortools_atsp(problem: ChainProblem, time_limit_s: float = 2.0, scale: float = 1000.0) -> tuple[float, list[int]]:
+    """OR-Tools routing on the open-path ATSP (guided local search), with precedences."""
+    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+
+    n = problem.n
+    if n == 0:
+        return 0.0, []
+    big = 10 ** 9
+    m = np.zeros((n + 1, n + 1), dtype=np.int64)  # node 0 = agent start (and free return)
+    m[0, 1:] = np.round(problem.start * scale)
+    c = np.where(np.isfinite(problem.cost), problem.cost * scale, big)
+    m[1:, 1:] = np.round(c)
+    manager = pywrapcp.RoutingIndexManager(n + 1, 1, 0)
+    routing = pywrapcp.RoutingModel(manager)
+    mm = m.tolist()
+    cb = routing.RegisterTransitCallback(lambda a, b: mm[manager.IndexToNode(a)][manager.IndexToNode(b)])
+    routing.SetArcCostEvaluatorOfAllVehicles(cb)
+    if any(problem.preds):
+        routing.AddConstantDimension(1, n + 1, True, "rank")
+        rank = routing.GetDimensionOrDie("rank")
+        for j, mask in enumerate(problem.preds):
+            for i in range(n):
+                if mask >> i & 1:
+                    routing.solver().Add(rank.CumulVar(manager.NodeToIndex(i + 1)) < rank.CumulVar(manager.NodeToIndex(j + 1)))
+    params = pywrapcp.DefaultRoutingSearchParameters()
+    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
+    params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
+    params.time_limit.FromMilliseconds(int(time_limit_s * 1000))
+    routing.CloseModelWithParameters(params)
+    initial = routing.ReadAssignmentFromRoutes([[j + 1 for j in greedy_order(problem)]], True)
+    sol = routing.SolveFromAssignmentWithParameters(initial, params) if initial is not None else None
+    if sol is None:
+        sol = routing.SolveWithParameters(params)
+    if sol is None:
+        raise PlanningStateError(f"ortools_atsp: no solution for {n} chains within {time_limit_s} s")
+    order = []
+    idx = routing.Start(0)
+    while not routing.IsEnd(idx):
+        node = manager.IndexToNode(idx)
+        if node:
+            order.append(node - 1)
+        idx = sol.Value(routing.NextVar(idx))
+    return path_cost(problem, order), order
+
+
+def greedy_order(problem: ChainProblem) -> list[int]:
+    """Cheapest next chain first, respecting precedences (a warm start for OR-Tools)."""
+    order: list[int] = []
+    done = 0
+    last = -1
+    for _ in range(problem.n):
+        row = problem.start if last < 0 else problem.cost[last]
+        ok = [j for j in range(problem.n) if not done >> j & 1 and not problem.preds[j] & ~done]
+        if not ok:
+            raise PlanningStateError("greedy_order: the precedences admit no order (a cycle?)")
+        last = min(ok, key=lambda j: row[j])
+        order.append(last)
+        done |= 1 << last
+    return order
+
+
+def assignment_lower_bound(problem: ChainProblem) -> float:
+    """Assignment relaxation of the open path: every chain gets one predecessor (a chain or the
+    agent), every chain and the agent at most one successor; precedences ignored."""
+    n = problem.n
+    if n == 0:
+        return 0.0
+    big = 1e9
+    # rows: predecessors (agent, chains); cols: successors (chains, "end")
+    m = np.full((n + 1, n + 1), big)
+    m[0, :n] = problem.start
+    m[1:, :n] = np.where(np.isfinite(problem.cost), problem.cost, big)
+    m[1:, n] = 0.0  # any chain may be last
+    r, c = linear_sum_assignment(m)
+    return float(m[r, c].sum())
+
+
+def solve(problem: ChainProblem, time_limit_s: float = 2.0) -> tuple[float, list[int]]:
+    """Held-Karp when small enough, OR-Tools otherwise."""
+    if problem.n <= HELD_KARP_MAX:
+        return held_karp(problem)
+    return ortools_atsp(problem, time_limit_s)
+
+
+# ------------------------------------------------------------------------- oracle on an MDP
+@dataclass(frozen=True)
+class OracleSolution:
+    """The full-knowledge plan of an MDP from its reset state."""
+
+    ttl_m: float
+    lower_bound_m: float
+    chains: list[Chain]
+    order: list[int]
+    exact: bool
+    solve_s: float
+
+
+def oracle_solution(mdp, time_limit_s: float = 2.0) -> OracleSolution:
+    """Optimal order for ``mdp`` from its start, knowing every object's true position.
+
+    Swap pairs: the member with the cheaper buffer detour goes to its buffer first. Blockers
+    are moved before the objects they block.
+    """
+    t0 = time.perf_counter()
+    pos, goals = mdp.start_positions, mdp.goals
+    n = mdp.n
+    done = np.hypot(*(pos - goals).T) <= mdp.done_tol_m
+    d = np.sqrt(((pos[None, :, :] - goals[:, None, :]) ** 2).sum(-1))
+    occ = (d < mdp.block_radius[:, None]) & ~np.eye(n, dtype=bool) & ~done[None, :] & ~done[:, None]
+    chains: list[Chain] = []
+    index_of: dict[int, int] = {}
+    home_of: dict[int, int] = {}
+    for i in range(n):
+        if done[i]:
+            continue
+        index_of[i] = len(chains)
+        chains.append(Chain(i, tuple(pos[i]), tuple(goals[i])))
+        home_of[i] = index_of[i]
+    preds: list[set[int]] = [set() for _ in chains]
+    handled = set()
+    for i in range(n):
+        for k in np.flatnonzero(occ[i]):
+            k = int(k)
+            if occ[k, i] and (k, i) not in handled:  # swap pair
+                handled.add((i, k))
+                handled.add((k, i))
+                detour = []
+                for a in (i, k):
+                    buf = mdp.buffer_pos.get(a)
+                    if buf is None:
+                        buf = np.array(mdp.buffer_provider(a, goals[a], np.concatenate([np.delete(pos, a, 0), goals])))
+                    extra = (mdp.metric(tuple(pos[a]), tuple(buf)) + mdp.metric(tuple(buf), tuple(goals[a]))
+                             - mdp.metric(tuple(pos[a]), tuple(goals[a])))
+                    detour.append((extra, a, buf))
+                _, a, buf = min(detour, key=lambda t: t[0])
+                b = k if a == i else i
+                first = index_of[a]
+                chains[first] = Chain(a, tuple(pos[a]), tuple(buf), to_buffer=True)
+                home_of[a] = len(chains)
+                chains.append(Chain(a, tuple(buf), tuple(goals[a])))
+                preds.append({first, index_of[b]})
+                preds[index_of[b]].add(first)
+            elif not occ[k, i]:
+                preds[index_of[i]].add(index_of[k])  # k leaves i's goal first
+    problem = chain_problem(mdp.agent_start, chains, mdp.metric, preds)
+    ttl, order = solve(problem, time_limit_s)
+    return OracleSolution(ttl, assignment_lower_bound(problem), chains, order,
+                          exact=problem.n <= HELD_KARP_MAX, solve_s=time.perf_counter() - t0)
+
+
+class OraclePlanner:
+    """Executes the oracle's order. Privileged: built from the MDP itself; fully observed only."""
+
+    name = "oracle"
+
+    def __init__(self, mdp, time_limit_s: float = 2.0):
+        self.mdp = mdp
+        self.time_limit_s = time_limit_s
+        self._queue: list[PickPlace] = []
+
+    def reset(self, seed: int | None = None) -> None:
+        sol = oracle_solution(self.mdp, self.time_limit_s)
+        self.solution = sol
+        self._queue = [PickPlace(self.mdp.object_ids[sol.chains[j].object_index],
+                                 "buffer" if sol.chains[j].to_buffer else "goal") for j in sol.order]
+
+    def act(self, state: PlanningState) -> PickPlace:
+        if any(o.unseen for o in state.objects):
+            raise PlanningStateError("OraclePlanner needs every object known; use oracle_solution() for its TTL")
+        if not self._queue:
+            raise PlanningStateError("OraclePlanner: plan exhausted before the episode ended")
+        return self._queue.pop(0)
