@@ -14,9 +14,12 @@ from typing import Callable
 # name -> (module path, one-line help). A new command is one line here.
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("mopor_maniskill.commands.demo", "render the default apartment: top-down map, egocentric RGB-D, mp4"),
+    "generate": ("mopor_maniskill.commands.generate", "generate benchmark episodes of a split (EpisodeSpec JSON)"),
+    "validate": ("mopor_maniskill.commands.validate", "re-check episode files: schema, tags, visibility, reachability, physics"),
     "selfcheck": ("mopor_maniskill.selfcheck", "check that SAPIEN can render on this machine (Vulkan / Mesa)"),
     "uodm": ("mopor_maniskill.policies.uodm.cli", "unseen-object discovery: train, score pairs, evaluate (NDCG@5)"),
     "planner": ("mopor_maniskill.policies.planner.cli", "DSG-CQL task planner: train the Q-network, benchmark planners against the oracle"),
+    "skills": ("mopor_maniskill.commands.skills_check", "scripted skills: tidy benchmark episodes with ground-truth positions (check)"),
 }
 
 

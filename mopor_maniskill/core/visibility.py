@@ -45,7 +45,7 @@ class VisibilityConfig:
     """Reference image height in pixels."""
     min_fraction: float = 0.25
     """Fraction of sample points that must be seen for 'visible'."""
-    min_pixels: float = 6.0
+    min_pixels: float = 4.0
     """Estimated visible area (pixels) needed for 'visible'."""
     border_px: float = 1.5
     """Points closer than this to the image border do not count as seen ('visible' side)."""

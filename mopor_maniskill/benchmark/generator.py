@@ -1,0 +1,564 @@
+"""MoPOR episode generator: verified partial observability, swaps and blocked goals.
+
+For a split (:mod:`.splits`) and a seed the generator builds an apartment, a tidy goal state
+(catalog ``tidy`` priors) and an untidy current state in which *every* object is misplaced
+(``misplaced`` priors): exactly ``n_swap_pairs`` pairs sit on each other's goals, exactly
+``n_blocked`` objects find their goal occupied by another misplaced object, and exactly
+``n_visible`` / ``n_po`` / ``n_fo`` objects are visible in the agent's first view / out of view /
+inside closed articulated receptacles. Visibility is decided by the two-sided geometric test of
+:mod:`mopor_maniskill.core.visibility` (a sim test checks it against rendering); the tags
+written are recomputed from the finished episode, never copied from the request.
+
+Deterministic: the same (split, seed, index) gives the same bytes. An attempt that cannot meet
+the counts is retried with the next attempt number (part of the recorded ``generator`` info).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.default_episode import collision_tags
+from ..core.episode import EpisodeSpec, EpisodeTags, ObjectSpec, Placement, Pose2D, ReceptacleSpec
+from ..core.layout import LayoutConfig, furnish, generate_layout
+from ..core.object_catalog import OBJECT_CATEGORIES, ObjectCategory
+from ..core.placement import SurfaceSlot, footprint_rect, surface_rect
+from ..core.visibility import VisibilityConfig, object_visibility, scene_boxes, _project, _rays_blocked
+from ..core.agent_model import CAMERA_FOV_RAD, camera_pose
+from .splits import SplitConfig, get_split
+
+__all__ = ["GenerationError", "GeneratorConfig", "generate_episode", "episode_seed", "check_request"]
+
+GENERATOR_VERSION = "mopor-gen/1"
+Rect = tuple[float, float, float, float]
+
+
+class GenerationError(ValueError):
+    """A request the generator cannot satisfy (the message says which count and why)."""
+
+
+@dataclass(frozen=True)
+class GeneratorConfig:
+    """Generator knobs (defaults are the benchmark's)."""
+
+    max_attempts: int = 40
+    """Attempts (fresh layouts) before giving up on one episode."""
+    start_candidates: int = 24
+    """Agent start poses scored per attempt."""
+    gap_m: float = 0.03
+    """Minimum gap between object footprints on a surface."""
+
+
+def episode_seed(split: str, seed: int, index: int, attempt: int = 0) -> int:
+    """Deterministic 31-bit seed of one generation attempt."""
+    h = hashlib.sha256(f"{split}|{seed}|{index}|{attempt}".encode()).digest()
+    return int.from_bytes(h[:4], "little") & 0x7FFFFFFF
+
+
+def _rng(seed: int, tag: str) -> np.random.Generator:
+    return np.random.default_rng(int.from_bytes(hashlib.sha256(f"{seed}|{tag}".encode()).digest()[:8], "little"))
+
+
+# --------------------------------------------------------------------------- occupancy
+class _Occupancy:
+    """Footprints per surface in one state."""
+
+    def __init__(self, gap: float):
+        self.gap = gap
+        self.rects: dict[tuple[str, str], dict[str, Rect]] = {}
+
+    def add(self, key, oid, rect):
+        self.rects.setdefault(key, {})[oid] = rect
+
+    def remove(self, key, oid):
+        self.rects.get(key, {}).pop(oid, None)
+
+    def hits(self, key, rect, ignore=()) -> list[str]:
+        g = self.gap
+        return [o for o, r in self.rects.get(key, {}).items() if o not in ignore and not (
+            rect[2] + g <= r[0] or r[2] + g <= rect[0] or rect[3] + g <= r[1] or r[3] + g <= rect[1])]
+
+
+def _fits(slot: SurfaceSlot, size, x, y) -> bool:
+    sx0, sy0, sx1, sy1 = surface_rect(slot.receptacle, slot.surface)
+    r = footprint_rect(x, y, slot.receptacle.pose.yaw, size)
+    return r[0] >= sx0 - 1e-9 and r[1] >= sy0 - 1e-9 and r[2] <= sx1 + 1e-9 and r[3] <= sy1 + 1e-9 \
+        and size[2] <= slot.surface.max_height
+
+
+def _placement(slot: SurfaceSlot, size, x, y) -> Placement:
+    return Placement(slot.receptacle.id, slot.surface.id,
+                     (round(float(x), 4), round(float(y), 4), round(slot.surface.z + size[2] / 2, 4)),
+                     round(float(slot.receptacle.pose.yaw), 6))
+
+
+# --------------------------------------------------------------------------- the generator
+class _Attempt:
+    def __init__(self, split: SplitConfig, seed: int, cfg: GeneratorConfig):
+        self.split = split
+        self.seed = seed
+        self.cfg = cfg
+        self.rng = _rng(seed, "objects")
+        lay_cfg = LayoutConfig(n_rooms=split.n_rooms)
+        self.layout = generate_layout(seed, lay_cfg)
+        self.receptacles: tuple[ReceptacleSpec, ...] = furnish(self.layout, seed, lay_cfg)
+        self.room_type = {r.id: r.type for r in self.layout.rooms}
+        self.slots = [SurfaceSlot(r, s) for r in self.receptacles for s in r.surfaces]
+        self.vis_cfg = VisibilityConfig(width=split.visibility_px, height=split.visibility_px)
+        self.static = scene_boxes(self._stub_spec(()))
+
+    def _stub_spec(self, objects, start=None) -> EpisodeSpec:
+        return EpisodeSpec(
+            episode_id="stub", split=self.split.name, seed=self.seed, layout=self.layout,
+            receptacles=self.receptacles, objects=tuple(objects), agent_start=start or Pose2D(0, 0, 0),
+            tags=EpisodeTags(len(objects), 0, 0, 0, 0, 0))
+
+    # ---- start pose and the visibility of surfaces from it
+    def choose_start(self) -> tuple[Pose2D, dict]:
+        from ..core.default_episode import find_start_pose
+        rng = _rng(self.seed, "start")
+        best = None
+        for _ in range(self.cfg.start_candidates):
+            try:
+                p = find_start_pose(self.layout.rooms, self.receptacles, rng, clearance=0.5)
+            except ValueError:
+                raise GenerationError("the layout has no free start pose") from None
+            p = Pose2D(p.x, p.y, round(float(rng.uniform(-math.pi, math.pi)), 4))
+            vis = self._visible_points(p)
+            score = sum(len(v) for v in vis.values())
+            if best is None or score > best[0]:
+                best = (score, p, vis)
+        if best is None or best[0] == 0:
+            raise GenerationError("no start pose sees any receptacle surface")
+        self._cam_pos = camera_pose(best[1])[0]
+        return best[1], best[2]
+
+    def _big_enough(self, pts: np.ndarray | None, size, z: float) -> np.ndarray | None:
+        """The visible points at which an object of ``size`` would look large enough to count."""
+        if pts is None or len(pts) == 0:
+            return None
+        f = (self.vis_cfg.height / 2) / math.tan(CAMERA_FOV_RAD / 2)
+        extent = math.sqrt(size[0] * size[2] + size[1] * size[2]) / 1.4
+        d = np.linalg.norm(np.c_[pts, np.full(len(pts), z)] - self._cam_pos, axis=1)
+        # aim for the area threshold at a 60 % visible fraction: clear of the boundary
+        need = math.sqrt(self.vis_cfg.min_pixels / 0.6)
+        ok = f * extent / np.maximum(d, 1e-3) >= need
+        return pts[ok] if ok.any() else None
+
+    def _visible_points(self, pose: Pose2D) -> dict[tuple[str, str], np.ndarray]:
+        """Per open (non-enclosed) surface, grid points (x, y) whose centre 5 cm up is visible."""
+        cam_pos, cam_R = camera_pose(pose)
+        keys, pts_all = [], []
+        for slot in self.slots:
+            if slot.surface.enclosed:
+                continue
+            pts = self._surface_grid[slot.key]
+            if len(pts) == 0:
+                continue
+            _, _, _, ok = _project(pts, cam_pos, cam_R, self.vis_cfg, 4.0)
+            if ok.any():
+                keys.append(np.full(int(ok.sum()), len(pts_all)))
+                pts_all.append((slot.key, pts[ok]))
+        if not pts_all:
+            return {}
+        cand = np.concatenate([p for _, p in pts_all])
+        owner = np.concatenate(keys)
+        # only boxes in front of the camera can block
+        rel = np.stack([self.static[:, :3], self.static[:, 3:]], 1) - cam_pos
+        front = ((rel @ cam_R[:, 0]) > 0).any(axis=1)
+        blocked = _rays_blocked(cam_pos, cand, self.static[front])
+        out = {}
+        for k, (key, _) in enumerate(pts_all):
+            sel = (owner == k) & ~blocked
+            if sel.any():
+                out[key] = cand[sel][:, :2]
+        return out
+
+    @property
+    def _surface_grid(self) -> dict[tuple[str, str], np.ndarray]:
+        if not hasattr(self, "_grid_cache"):
+            g = {}
+            for slot in self.slots:
+                x0, y0, x1, y1 = surface_rect(slot.receptacle, slot.surface)
+                xs = np.arange(x0 + 0.04, x1 - 0.04 + 1e-9, 0.06)
+                ys = np.arange(y0 + 0.04, y1 - 0.04 + 1e-9, 0.06)
+                gx, gy = np.meshgrid(xs, ys)
+                g[slot.key] = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, slot.surface.z + 0.05)], 1)
+            self._grid_cache = g
+        return self._grid_cache
+
+    # ---- goals
+    def _slots_for(self, places, enclosed=None):
+        out = []
+        for place, w in places:
+            rt, _, cat = place.partition("|")
+            for s in self.slots:
+                if s.receptacle.category == cat and self.room_type[s.receptacle.room] == rt and (
+                        enclosed is None or s.surface.enclosed == enclosed):
+                    out.append((s, w))
+        return out
+
+    def _sample_on(self, slot, size, occ_list, rng, points=None, tries=25):
+        """A free (x, y) for ``size`` on ``slot`` (optionally among ``points``) or None."""
+        rec = slot.receptacle
+        x0, y0, x1, y1 = surface_rect(rec, slot.surface)
+        for _ in range(tries):
+            if points is not None and len(points):
+                x, y = points[int(rng.integers(len(points)))]
+            else:
+                x, y = rng.uniform(x0, x1), rng.uniform(y0, y1)
+            if not _fits(slot, size, x, y):
+                continue
+            r = footprint_rect(x, y, rec.pose.yaw, size)
+            if all(not occ.hits(slot.key, r) for occ in occ_list):
+                return float(x), float(y)
+        return None
+
+    def build(self) -> EpisodeSpec:
+        sp = self.split
+        rng = self.rng
+        start, vis_points = self.choose_start()
+        n = sp.n_objects
+        available = [c for c in OBJECT_CATEGORIES.values() if self._slots_for(c.tidy)]
+        if not available:
+            raise GenerationError("no object category has a tidy place in this apartment")
+        quota = {"visible": sp.n_visible, "po": sp.n_po, "fo": sp.n_fo}
+        unseen_kind = "fo" if sp.n_fo >= sp.n_po else "po"
+        # swap pairs come first (objects 0 .. 2P-1); their locations' classes, visible first
+        pair_kinds = []
+        budget = dict(quota)
+        for k in range(sp.n_swap_pairs):
+            # about half the swap pairs in view (as in the paper's figure), the rest unseen
+            prefer_visible = k < (sp.n_swap_pairs + 1) // 2 or budget[unseen_kind] < 2
+            kind = "visible" if budget["visible"] >= 2 and prefer_visible else unseen_kind
+            if budget[kind] < 2:
+                raise GenerationError(f"split {sp.name}: quotas leave no class for a swap pair")
+            budget[kind] -= 2
+            pair_kinds.append(kind)
+
+        def has_class(c, kind):
+            for slot, _ in self._slots_for(c.tidy, enclosed=(kind == "fo")):
+                if kind == "visible" and slot.key in vis_points:
+                    return True
+                if kind == "fo" or (kind == "po" and slot.key not in vis_points):
+                    return True
+            return False
+
+        cats: list[ObjectCategory] = []
+        for kind in pair_kinds:
+            pool = [c for c in available if has_class(c, kind)]
+            if not pool:
+                raise GenerationError(f"no object category is tidily kept at a {kind} place")
+            for _ in range(2):
+                fresh = [c for c in pool if c not in cats] or pool
+                cats.append(fresh[int(rng.integers(len(fresh)))])
+        order = list(rng.permutation(len(available)))
+        k = 0
+        while len(cats) < n:
+            c = available[int(order[k % len(order)])]
+            k += 1
+            if c in cats and k < len(order):
+                continue
+            cats.append(c)
+        sizes = [tuple(round(float(v), 3) for v in rng.uniform(c.size_min, c.size_max)) for c in cats]
+        swap_pairs = [(2 * k, 2 * k + 1) for k in range(sp.n_swap_pairs)]
+        idx = list(rng.permutation(range(2 * sp.n_swap_pairs, n)))
+        rest = [int(i) for i in idx]
+        blockers = rest[: sp.n_blocked]
+        goal_occ, cur_occ = _Occupancy(self.cfg.gap_m), _Occupancy(self.cfg.gap_m)
+        goals: dict[int, tuple[SurfaceSlot, Placement]] = {}
+        current: dict[int, tuple[SurfaceSlot, Placement]] = {}
+        want: dict[int, str] = {}
+
+        def take(kind):
+            if quota[kind] <= 0:
+                return None
+            quota[kind] -= 1
+            return kind
+
+        def goal_at_class(i, kind, partner_size=None):
+            """Tidy goal for object i at a location of class ``kind`` (where a partner also fits)."""
+            cat, size = cats[i], sizes[i]
+            enclosed = kind == "fo"
+            slots = self._slots_for(cat.tidy, enclosed=enclosed)
+            rng.shuffle(slots)
+            for slot, _w in slots:
+                pts = None
+                if kind == "visible":
+                    pts = self._big_enough(vis_points.get(slot.key), size, slot.surface.z + size[2] / 2)
+                    if pts is None:
+                        continue
+                elif kind == "po" and slot.key in vis_points:
+                    continue
+                big = tuple(max(a, b) for a, b in zip(size, partner_size or size))
+                xy = self._sample_on(slot, big, [goal_occ, cur_occ], rng, pts)
+                if xy is not None:
+                    return slot, _placement(slot, size, *xy)
+            return None
+
+        # ---- swap pairs: i's current is j's goal and vice versa
+        for (i, j), preferred in zip(swap_pairs, pair_kinds):
+            kinds_to_try = [preferred] + [k for k in ("visible", unseen_kind) if k != preferred]
+            for kind in kinds_to_try:
+                if quota[kind] < 2:
+                    continue
+                pool = [c for c in available if has_class(c, kind)]
+                if not pool:
+                    continue
+                gi = gj = None
+                for _retry in range(12):
+                    if cats[i] not in pool or cats[j] not in pool or _retry:
+                        # draw a pair of categories kept at places of this class
+                        for k in (i, j):
+                            cats[k] = pool[int(rng.integers(len(pool)))]
+                            sizes[k] = tuple(round(float(v), 3) for v in rng.uniform(cats[k].size_min, cats[k].size_max))
+                    gi = goal_at_class(i, kind, sizes[j])
+                    gj = None
+                    if gi is not None:
+                        goal_occ.add(gi[0].key, i, footprint_rect(*gi[1].position[:2], gi[1].yaw, sizes[i]))
+                        gj = goal_at_class(j, kind, sizes[i])
+                        if gj is None:
+                            goal_occ.remove(gi[0].key, i)
+                    if gj is not None:
+                        break
+                if gj is not None:
+                    break
+            else:
+                raise GenerationError("no tidy place of the right class for a swap object")
+            take(kind)
+            take(kind)
+            kind2 = kind
+            goal_occ.add(gj[0].key, j, footprint_rect(*gj[1].position[:2], gj[1].yaw, sizes[j]))
+            goals[i], goals[j] = gi, gj
+            current[i] = (gj[0], _placement(gj[0], sizes[i], *gj[1].position[:2]))
+            current[j] = (gi[0], _placement(gi[0], sizes[j], *gi[1].position[:2]))
+            for k in (i, j):
+                s, p = current[k]
+                cur_occ.add(s.key, k, footprint_rect(*p.position[:2], p.yaw, sizes[k]))
+            want[i], want[j] = kind2, kind
+
+        # ---- victims of blocked goals get goals at a class the quotas still allow
+        victims = rest[sp.n_blocked: 2 * sp.n_blocked]
+        for v, b in zip(victims, blockers):
+            for kind in ("visible", unseen_kind):
+                if quota[kind] <= 0:
+                    continue
+                g = goal_at_class(v, kind, sizes[b])
+                if g is not None:
+                    goals[v] = g
+                    # reserve room for the blocker too until it is placed
+                    big = tuple(max(a, c) for a, c in zip(sizes[v], sizes[b]))
+                    goal_occ.add(g[0].key, v, footprint_rect(*g[1].position[:2], g[1].yaw, big))
+                    break
+
+        # ---- goals of everybody else (tidy priors, any class)
+        for i in range(n):
+            if i in goals:
+                continue
+            cat, size = cats[i], sizes[i]
+            slots = self._slots_for(cat.tidy)
+            weights = np.array([w for _, w in slots], dtype=float)
+            order = rng.permutation(len(slots)) if len(slots) else []
+            order = sorted(order, key=lambda k: -weights[k] * rng.random())
+            for k in order:
+                slot = slots[int(k)][0]
+                xy = self._sample_on(slot, size, [goal_occ], rng)
+                if xy is not None:
+                    goals[i] = (slot, _placement(slot, size, *xy))
+                    goal_occ.add(slot.key, i, footprint_rect(*xy, slot.receptacle.pose.yaw, size))
+                    break
+            if i not in goals:
+                raise GenerationError(f"no free tidy place for a {cat.name}")
+
+        # ---- blocked goals: blocker b sits on victim v's goal (a victim whose goal class has quota)
+        victims_used: set[int] = set()
+        for b in blockers:
+            placed = False
+            for v in [v for v in victims + rest if v != b and v not in victims_used]:
+                slot, gp = goals[v]
+                kind = "fo" if slot.surface.enclosed else ("visible" if slot.key in vis_points else "po")
+                if quota[kind] <= 0 or slot.receptacle.id == goals[b][1].receptacle_id:
+                    continue
+                x, y = gp.position[:2]
+                if not _fits(slot, sizes[b], x, y):
+                    continue
+                r = footprint_rect(x, y, slot.receptacle.pose.yaw, sizes[b])
+                if cur_occ.hits(slot.key, r) or goal_occ.hits(slot.key, r, ignore=(v,)):
+                    continue
+                take(kind)
+                goal_occ.add(slot.key, v, footprint_rect(x, y, slot.receptacle.pose.yaw, sizes[v]))
+                current[b] = (slot, _placement(slot, sizes[b], x, y))
+                cur_occ.add(slot.key, b, r)
+                want[b] = kind
+                victims_used.add(v)
+                placed = True
+                break
+            if not placed:
+                raise GenerationError(f"no goal a blocker can occupy within the class quotas {quota}")
+
+        # ---- everyone else: misplaced priors restricted to the class they are given
+        remaining = [i for i in range(n) if i not in current]
+        kinds = [k for k, q in quota.items() for _ in range(q)]
+        if len(kinds) != len(remaining):
+            raise GenerationError("internal: class quotas do not match the remaining objects")
+        # the largest objects are the ones that can be seen from afar: they get the visible slots
+        remaining.sort(key=lambda i: -(sizes[i][0] * sizes[i][2] + sizes[i][1] * sizes[i][2]))
+        kinds.sort(key=lambda k: {"visible": 0, "po": 1, "fo": 2}[k])
+        for i, kind in zip(remaining, kinds):
+            if not self._place_current(i, kind, cats, sizes, goals, goal_occ, cur_occ, current, vis_points, rng):
+                raise GenerationError(f"no {kind} place for a misplaced {cats[i].name}")
+            want[i] = kind
+
+        # ---- verify visibility; re-place mismatching free objects a few times
+        fixed = {i for p in swap_pairs for i in p} | set(blockers)
+        for _round in range(6):
+            spec = self._spec(cats, sizes, goals, current, want, start, provisional=True)
+            vis = object_visibility(spec, "current", cfg=self.vis_cfg, static_boxes=self.static)
+            bad = [i for i in range(n) if not self._agrees(want[i], vis[spec.objects[i].id].label)]
+            if not bad:
+                break
+            bad_fixed = [i for i in bad if i in fixed]
+            if bad_fixed:
+                # a swap/blocked object is hidden by free objects in front of it: move those instead
+                occluders = self._occluders(spec, [spec.objects[i] for i in bad_fixed], fixed, start)
+                if not occluders:
+                    raise GenerationError("a swap/blocked object's visibility does not match its class")
+                bad = sorted(set(i for i in bad if i not in fixed) | occluders)
+            for i in bad:
+                s, p = current.pop(i)
+                cur_occ.remove(s.key, i)
+                if not self._place_current(i, want[i], cats, sizes, goals, goal_occ, cur_occ, current, vis_points, rng):
+                    raise GenerationError(f"could not re-place a {want[i]} {cats[i].name}")
+        else:
+            raise GenerationError("visibility did not settle")
+        final = self._spec(cats, sizes, goals, current, want, start, provisional=False)
+        t = final.tags
+        if (t.n_visible, t.n_po, t.n_fo, t.n_swap_pairs, t.n_blocked) != (
+                sp.n_visible, sp.n_po, sp.n_fo, sp.n_swap_pairs, sp.n_blocked):
+            raise GenerationError(f"counts came out {t}, not the split's")
+        return final
+
+    @staticmethod
+    def _occluders(spec: EpisodeSpec, targets, fixed, start) -> set[int]:
+        """Indices of free objects whose boxes cut the rays from the camera to ``targets``."""
+        from ..core.visibility import _object_boxes, _sample_shape
+
+        cam_pos, _ = camera_pose(start)
+        out = set()
+        for t in targets:
+            pts = _sample_shape(t, t.current)
+            for k, o in enumerate(spec.objects):
+                if k in fixed or o.id == t.id:
+                    continue
+                box = _object_boxes(o, o.current, inner=False)[None]
+                if _rays_blocked(cam_pos, pts, box).any():
+                    out.add(k)
+        return out
+
+    @staticmethod
+    def _agrees(kind: str, label: str) -> bool:
+        return label == "visible" if kind == "visible" else label == "hidden"
+
+    def _place_current(self, i, kind, cats, sizes, goals, goal_occ, cur_occ, current, vis_points, rng) -> bool:
+        cat, size = cats[i], sizes[i]
+        goal_rec = goals[i][1].receptacle_id
+        enclosed = kind == "fo"
+        cands = [(s, w) for s, w in self._slots_for(cat.misplaced, enclosed=enclosed) if s.receptacle.id != goal_rec]
+        if kind == "fo" and not cands:
+            # nothing enclosed among its misplaced places: any closed receptacle of a room it is misplaced in
+            rooms = {p.partition("|")[0] for p, _ in cat.misplaced}
+            cands = [(s, 1.0) for s in self.slots if s.surface.enclosed and s.receptacle.id != goal_rec
+                     and self.room_type[s.receptacle.room] in rooms]
+        if kind == "fo" and not cands:
+            cands = [(s, 1.0) for s in self.slots if s.surface.enclosed and s.receptacle.id != goal_rec]
+        # misplaced-prior places of the right class first, then (weight 0.05) any place of the class
+        if kind == "visible":
+            pref = [(s, w) for s, w in cands if s.key in vis_points]
+            other = [(s, 0.05) for s in self.slots if s.key in vis_points and s.receptacle.id != goal_rec]
+        elif kind == "po":
+            pref = [(s, w) for s, w in cands if s.key not in vis_points]
+            other = [(s, 0.05) for s in self.slots if not s.surface.enclosed and s.key not in vis_points
+                     and s.receptacle.id != goal_rec]
+        else:
+            pref, other = cands, []
+        seen = {s.key for s, _ in pref}
+        cands = pref + [(s, w) for s, w in other if s.key not in seen]
+        if not cands:
+            return False
+        w = np.array([c[1] for c in cands], dtype=float)
+        for k in rng.choice(len(cands), size=len(cands), replace=False, p=w / w.sum()):
+            slot = cands[int(k)][0]
+            pts = None
+            if kind == "visible":
+                pts = self._big_enough(vis_points.get(slot.key), size, slot.surface.z + size[2] / 2)
+                if pts is None:
+                    continue
+            for _ in range(2):
+                xy = self._sample_on(slot, size, [cur_occ, goal_occ], rng, pts)
+                if xy is None:
+                    break
+                current[i] = (slot, _placement(slot, size, *xy))
+                cur_occ.add(slot.key, i, footprint_rect(*xy, slot.receptacle.pose.yaw, size))
+                return True
+        return False
+
+    def _spec(self, cats, sizes, goals, current, want, start, provisional: bool) -> EpisodeSpec:
+        counts: dict[str, int] = {}
+        objects = []
+        for i in range(len(cats)):
+            k = counts.get(cats[i].name, 0)
+            counts[cats[i].name] = k + 1
+            slot, cur = current[i]
+            obs = want[i] if want[i] != "visible" or provisional else "visible"
+            objects.append(ObjectSpec(f"{cats[i].name}_{k}", cats[i].name, sizes[i], cats[i].mass_kg,
+                                      goals[i][1], cur, obs, slot.surface.enclosed))
+        objects_t = tuple(objects)
+        n_swap, n_blocked = collision_tags(objects_t)
+        tags = EpisodeTags(len(objects_t), sum(o.observability == "visible" for o in objects_t),
+                           sum(o.observability == "po" for o in objects_t),
+                           sum(o.observability == "fo" for o in objects_t), n_swap, n_blocked)
+        return EpisodeSpec(
+            episode_id="pending", split=self.split.name, seed=self.seed, layout=self.layout,
+            receptacles=self.receptacles, objects=objects_t, agent_start=start, tags=tags,
+            generator={"version": GENERATOR_VERSION, "visibility": f"geometric-two-sided@{self.split.visibility_px}px"})
+
+
+def check_request(split: SplitConfig) -> None:
+    """Fail early, with a message, for requests no apartment of the split can satisfy."""
+    if 2 * split.n_swap_pairs > split.n_objects:
+        raise GenerationError(f"{split.n_swap_pairs} swap pairs need {2 * split.n_swap_pairs} objects, "
+                              f"the split has {split.n_objects}")
+    if split.n_fo:
+        lay = generate_layout(0, LayoutConfig(n_rooms=split.n_rooms))
+        recs = furnish(lay, 0, LayoutConfig(n_rooms=split.n_rooms))
+        area = sum(4 * s.hx * s.hy for r in recs for s in r.surfaces if s.enclosed)
+        capacity = int(area / 0.02)  # a small object with its gaps covers about 0.02 m^2
+        if split.n_fo > capacity:
+            raise GenerationError(f"{split.n_fo} F.O. objects exceed the closed-receptacle capacity "
+                                  f"(about {capacity}) of a {split.n_rooms}-room apartment")
+
+
+def generate_episode(split: str | SplitConfig, seed: int, index: int,
+                     cfg: GeneratorConfig = GeneratorConfig()) -> EpisodeSpec:
+    """Episode ``index`` of ``split`` for base ``seed`` (deterministic)."""
+    sp = get_split(split) if isinstance(split, str) else split
+    check_request(sp)
+    errors = []
+    for attempt in range(cfg.max_attempts):
+        s = episode_seed(sp.name, seed, index, attempt)
+        try:
+            spec = _Attempt(sp, s, cfg).build()
+        except GenerationError as exc:
+            errors.append(str(exc))
+            continue
+        gen = dict(spec.generator, attempt=str(attempt), base_seed=str(seed), index=str(index))
+        return EpisodeSpec(
+            episode_id=f"{sp.name}-s{seed}-{index:04d}", split=sp.name, seed=s, layout=spec.layout,
+            receptacles=spec.receptacles, objects=spec.objects, agent_start=spec.agent_start,
+            tags=spec.tags, generator=gen)
+    common = max(set(errors), key=errors.count) if errors else "unknown"
+    raise GenerationError(f"split {sp.name}: episode {index} failed after {cfg.max_attempts} attempts; "
+                          f"most common reason: {common}")

@@ -1,0 +1,98 @@
+"""Benchmark generator: every claimed property holds, episodes are reproducible, bad requests fail early."""
+
+import json
+
+import pytest
+
+from mopor_maniskill.benchmark.generator import GenerationError, generate_episode
+from mopor_maniskill.benchmark.splits import SPLITS, SplitConfig, get_split
+from mopor_maniskill.benchmark.validate import check_episode
+from mopor_maniskill.commands import generate as generate_cmd
+from mopor_maniskill.commands import validate as validate_cmd
+from mopor_maniskill.core.episode import EpisodeSpec
+
+
+def _assert_matches_split(spec, split):
+    t = spec.tags
+    assert (t.n_objects, t.n_visible, t.n_po, t.n_fo, t.n_swap_pairs, t.n_blocked) == (
+        split.n_objects, split.n_visible, split.n_po, split.n_fo, split.n_swap_pairs, split.n_blocked)
+    assert all(o.misplaced for o in spec.objects)
+    assert len(spec.layout.rooms) == split.n_rooms
+
+
+@pytest.mark.parametrize("split", ["multi-10-po", "multi-10-fo", "single-room-5", "single-room-10"])
+@pytest.mark.parametrize("index", range(3))
+def test_small_splits_hold_every_claim(split, index):
+    spec = generate_episode(split, 11, index)
+    _assert_matches_split(spec, get_split(split))
+    assert check_episode(spec, spec.episode_id) == []
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("split", [s for s in SPLITS if not s.startswith(("multi-10", "single-room"))])
+def test_every_other_split_holds_every_claim(split):
+    spec = generate_episode(split, 11, 0)
+    _assert_matches_split(spec, get_split(split))
+    assert check_episode(spec, spec.episode_id) == []
+
+
+def test_deterministic_and_round_trips():
+    a = generate_episode("multi-10-po", 3, 1)
+    b = generate_episode("multi-10-po", 3, 1)
+    assert a.to_json() == b.to_json()
+    assert EpisodeSpec.from_json(a.to_json()) == a
+    assert generate_episode("multi-10-po", 3, 2).to_json() != a.to_json()
+
+
+def test_unknown_split_lists_the_known_ones():
+    with pytest.raises(KeyError, match="multi-10-po.*large-100"):
+        get_split("multi-11-po")
+
+
+def test_impossible_counts_are_refused():
+    with pytest.raises(ValueError, match="swap pairs"):
+        SplitConfig("x", 10, 6, 4, 0, 6, 0, 4)
+    with pytest.raises(ValueError, match="must equal"):
+        SplitConfig("x", 10, 6, 3, 0, 2, 1, 4)
+    too_many_fo = SplitConfig("x", 1000, 0, 0, 1000, 0, 0, 4)
+    with pytest.raises(GenerationError, match="F.O. objects exceed"):
+        generate_episode(too_many_fo, 0, 0)
+
+
+def test_generate_command_is_byte_identical_and_writes_nothing_on_failure(tmp_path, capsys):
+    out1, out2 = tmp_path / "a", tmp_path / "b"
+    for out in (out1, out2):
+        assert generate_cmd.main(["--split", "multi-10-fo", "--count", "2", "--seed", "5", "--out", str(out)]) == 0
+    files = sorted(p.name for p in out1.iterdir())
+    assert files == sorted(p.name for p in out2.iterdir()) and "index.json" in files and len(files) == 3
+    for name in files:
+        assert (out1 / name).read_bytes() == (out2 / name).read_bytes()
+    index = json.loads((out1 / "index.json").read_text())
+    assert [e["tags"]["n_fo"] for e in index["episodes"]] == [4, 4]
+    bad = tmp_path / "bad"
+    assert generate_cmd.main(["--split", "multi-10-po", "--count", "1", "--out", str(bad), "--objects", "1000",
+                              "--visible", "0", "--po", "0", "--fo", "1000", "--swap-pairs", "0", "--blocked", "0"]) == 1
+    assert not bad.exists()
+    assert "nothing written" in capsys.readouterr().err
+    assert generate_cmd.main(["--split", "multi-9-po", "--out", str(bad)]) == 2
+
+
+def test_validate_command_flags_a_false_tag(tmp_path, capsys):
+    spec = generate_episode("multi-10-po", 2, 0)
+    good = tmp_path / "good.json"
+    good.write_text(spec.to_json())
+    assert validate_cmd.main([str(good), "--no-physics"]) == 0
+    d = json.loads(spec.to_json())
+    d["tags"]["n_swap_pairs"] = 3
+    vis = next(o for o in d["objects"] if o["observability"] == "visible")
+    vis["observability"] = "po"
+    d["tags"]["n_visible"] -= 1
+    d["tags"]["n_po"] += 1
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(d))
+    capsys.readouterr()
+    assert validate_cmd.main([str(bad), "--no-physics"]) == 1
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if ln]
+    assert any("n_swap_pairs=3" in ln for ln in lines)
+    assert any(vis["id"] in ln and "first view test says visible" in ln for ln in lines)
+    assert all(ln.startswith(str(bad)) for ln in lines)
