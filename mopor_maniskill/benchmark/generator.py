@@ -232,8 +232,9 @@ class _Attempt:
         budget = dict(quota)
         for k in range(sp.n_swap_pairs):
             # about half the swap pairs in view (as in the paper's figure), the rest unseen
-            prefer_visible = k < (sp.n_swap_pairs + 1) // 2 or budget[unseen_kind] < 2
-            kind = "visible" if budget["visible"] >= 2 and prefer_visible else unseen_kind
+            prefer_visible = k < min((sp.n_swap_pairs + 1) // 2, 5)
+            unseen = max(("po", "fo"), key=lambda c: budget[c])
+            kind = "visible" if (budget["visible"] >= 2 and (prefer_visible or budget[unseen] < 2)) else unseen
             if budget[kind] < 2:
                 raise GenerationError(f"split {sp.name}: quotas leave no class for a swap pair")
             budget[kind] -= 2
@@ -301,7 +302,7 @@ class _Attempt:
 
         # ---- swap pairs: i's current is j's goal and vice versa
         for (i, j), preferred in zip(swap_pairs, pair_kinds):
-            kinds_to_try = [preferred] + [k for k in ("visible", unseen_kind) if k != preferred]
+            kinds_to_try = [preferred] + [k for k in ("visible", "po", "fo") if k != preferred]
             for kind in kinds_to_try:
                 if quota[kind] < 2:
                     continue
@@ -343,7 +344,7 @@ class _Attempt:
         # ---- victims of blocked goals get goals at a class the quotas still allow
         victims = rest[sp.n_blocked: 2 * sp.n_blocked]
         for v, b in zip(victims, blockers):
-            for kind in ("visible", unseen_kind):
+            for kind in ("visible", "po", "fo"):
                 if quota[kind] <= 0:
                     continue
                 g = goal_at_class(v, kind, sizes[b])
@@ -354,30 +355,38 @@ class _Attempt:
                     goal_occ.add(g[0].key, v, footprint_rect(*g[1].position[:2], g[1].yaw, big))
                     break
 
-        # ---- goals of everybody else (tidy priors, any class)
+        # ---- goals of everybody else (tidy priors, any class); a category whose tidy places are
+        # full (large apartments repeat categories) is swapped for another one
         for i in range(n):
             if i in goals:
                 continue
-            cat, size = cats[i], sizes[i]
-            slots = self._slots_for(cat.tidy)
-            weights = np.array([w for _, w in slots], dtype=float)
-            order = rng.permutation(len(slots)) if len(slots) else []
-            order = sorted(order, key=lambda k: -weights[k] * rng.random())
-            for k in order:
-                slot = slots[int(k)][0]
-                xy = self._sample_on(slot, size, [goal_occ], rng)
-                if xy is not None:
-                    goals[i] = (slot, _placement(slot, size, *xy))
-                    goal_occ.add(slot.key, i, footprint_rect(*xy, slot.receptacle.pose.yaw, size))
+            for _redraw in range(8):
+                cat, size = cats[i], sizes[i]
+                slots = self._slots_for(cat.tidy)
+                weights = np.array([w for _, w in slots], dtype=float)
+                order = rng.permutation(len(slots)) if len(slots) else []
+                order = sorted(order, key=lambda k: -weights[k] * rng.random())
+                for k in order:
+                    slot = slots[int(k)][0]
+                    xy = self._sample_on(slot, size, [goal_occ], rng)
+                    if xy is not None:
+                        goals[i] = (slot, _placement(slot, size, *xy))
+                        goal_occ.add(slot.key, i, footprint_rect(*xy, slot.receptacle.pose.yaw, size))
+                        break
+                if i in goals:
                     break
+                cats[i] = available[int(rng.integers(len(available)))]
+                sizes[i] = tuple(round(float(v), 3) for v in rng.uniform(cats[i].size_min, cats[i].size_max))
             if i not in goals:
                 raise GenerationError(f"no free tidy place for a {cat.name}")
 
         # ---- blocked goals: blocker b sits on victim v's goal (a victim whose goal class has quota)
         victims_used: set[int] = set()
+        paired = dict(zip(blockers, victims))
         for b in blockers:
             placed = False
-            for v in [v for v in victims + rest if v != b and v not in victims_used]:
+            first = [paired[b]] if b in paired else []
+            for v in [v for v in first + victims + rest if v != b and v not in victims_used]:
                 slot, gp = goals[v]
                 kind = "fo" if slot.surface.enclosed else ("visible" if slot.key in vis_points else "po")
                 if quota[kind] <= 0 or slot.receptacle.id == goals[b][1].receptacle_id:
@@ -404,9 +413,19 @@ class _Attempt:
         kinds = [k for k, q in quota.items() for _ in range(q)]
         if len(kinds) != len(remaining):
             raise GenerationError("internal: class quotas do not match the remaining objects")
-        # the largest objects are the ones that can be seen from afar: they get the visible slots
-        remaining.sort(key=lambda i: -(sizes[i][0] * sizes[i][2] + sizes[i][1] * sizes[i][2]))
-        kinds.sort(key=lambda k: {"visible": 0, "po": 1, "fo": 2}[k])
+        # the largest non-bulky objects can be seen from afar: they take the visible slots; the
+        # smallest go inside closed receptacles; the rest (bulky ones included) are out of view
+        def extent(i):
+            return sizes[i][0] * sizes[i][2] + sizes[i][1] * sizes[i][2]
+
+        bulky = {i for i in remaining if sizes[i][0] * sizes[i][1] > 0.05}
+        by_view = sorted(remaining, key=lambda i: (i in bulky, -extent(i)))
+        vis_set = by_view[: quota["visible"]]
+        rest_i = sorted((i for i in remaining if i not in vis_set), key=lambda i: sizes[i][0] * sizes[i][1] * sizes[i][2])
+        fo_set = rest_i[: quota["fo"]]
+        po_set = rest_i[quota["fo"]:]
+        remaining = vis_set + fo_set + po_set
+        kinds = ["visible"] * len(vis_set) + ["fo"] * len(fo_set) + ["po"] * len(po_set)
         for i, kind in zip(remaining, kinds):
             if not self._place_current(i, kind, cats, sizes, goals, goal_occ, cur_occ, current, vis_points, rng):
                 raise GenerationError(f"no {kind} place for a misplaced {cats[i].name}")

@@ -49,7 +49,7 @@ SPLITS: dict[str, SplitConfig] = {s.name: s for s in [
     *(_multi(n, k) for n in (10, 20, 30, 40) for k in ("po", "fo")),
     SplitConfig("single-room-5", 5, 3, 2, 0, 1, 0, 1),
     SplitConfig("single-room-10", 10, 6, 4, 0, 2, 1, 1),
-    SplitConfig("large-100", 100, 60, 20, 20, 20, 10, 10, visibility_px=256),
+    SplitConfig("large-100", 100, 30, 50, 20, 20, 10, 10, visibility_px=256),
 ]}
 
 

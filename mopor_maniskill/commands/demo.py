@@ -79,7 +79,8 @@ def run_demo(args: DemoArgs) -> dict:
 
     env = gym.make("MoPOR-Rearrange-v1", episode=spec.to_dict(), obs_mode="rgb+depth+segmentation",
                    render_mode="rgb_array", control_mode="pd_base_pos", camera_width=args.camera,
-                   camera_height=args.camera, asset_tier=args.asset_tier)
+                   camera_height=args.camera, asset_tier=args.asset_tier,
+                   human_render_camera_configs=dict(width=320, height=320))
     if args.video:
         from mani_skill.utils.wrappers import RecordEpisode
         env = RecordEpisode(env, output_dir=str(out), save_trajectory=False, save_video=True,
