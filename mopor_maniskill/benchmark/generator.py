@@ -44,8 +44,10 @@ class GenerationError(ValueError):
 class GeneratorConfig:
     """Generator knobs (defaults are the benchmark's)."""
 
-    max_attempts: int = 40
-    """Attempts (fresh layouts) before giving up on one episode."""
+    max_attempts: int = 60
+    """Attempts before giving up on one episode."""
+    attempts_per_layout: int = 3
+    """Object placements tried in one apartment (and start pose) before a fresh layout."""
     start_candidates: int = 24
     """Agent start poses scored per attempt."""
     gap_m: float = 0.03
@@ -97,14 +99,17 @@ def _placement(slot: SurfaceSlot, size, x, y) -> Placement:
 
 # --------------------------------------------------------------------------- the generator
 class _Attempt:
-    def __init__(self, split: SplitConfig, seed: int, cfg: GeneratorConfig):
+    def __init__(self, split: SplitConfig, seed: int, cfg: GeneratorConfig, layout_seed: int | None = None,
+                 shared: dict | None = None):
         self.split = split
         self.seed = seed
         self.cfg = cfg
         self.rng = _rng(seed, "objects")
+        self.layout_seed = seed if layout_seed is None else layout_seed
+        self._shared = {} if shared is None else shared  # per-layout work reused across attempts
         lay_cfg = LayoutConfig(n_rooms=split.n_rooms)
-        self.layout = generate_layout(seed, lay_cfg)
-        self.receptacles: tuple[ReceptacleSpec, ...] = furnish(self.layout, seed, lay_cfg)
+        self.layout = generate_layout(self.layout_seed, lay_cfg)
+        self.receptacles: tuple[ReceptacleSpec, ...] = furnish(self.layout, self.layout_seed, lay_cfg)
         self.room_type = {r.id: r.type for r in self.layout.rooms}
         self.slots = [SurfaceSlot(r, s) for r in self.receptacles for s in r.surfaces]
         self.vis_cfg = VisibilityConfig(width=split.visibility_px, height=split.visibility_px)
@@ -118,8 +123,16 @@ class _Attempt:
 
     # ---- start pose and the visibility of surfaces from it
     def choose_start(self) -> tuple[Pose2D, dict]:
+        key = ("start", self.layout_seed)
+        if key not in self._shared:
+            self._shared[key] = self._choose_start()
+        start, vis = self._shared[key]
+        self._cam_pos = camera_pose(start)[0]
+        return start, vis
+
+    def _choose_start(self) -> tuple[Pose2D, dict]:
         from ..core.default_episode import find_start_pose
-        rng = _rng(self.seed, "start")
+        rng = _rng(self.layout_seed, "start")
         best = None
         for _ in range(self.cfg.start_candidates):
             try:
@@ -566,10 +579,12 @@ def generate_episode(split: str | SplitConfig, seed: int, index: int,
     sp = get_split(split) if isinstance(split, str) else split
     check_request(sp)
     errors = []
+    shared: dict = {}
     for attempt in range(cfg.max_attempts):
         s = episode_seed(sp.name, seed, index, attempt)
+        layout_seed = episode_seed(sp.name + "|layout", seed, index, attempt // cfg.attempts_per_layout)
         try:
-            spec = _Attempt(sp, s, cfg).build()
+            spec = _Attempt(sp, s, cfg, layout_seed=layout_seed, shared=shared).build()
         except GenerationError as exc:
             errors.append(str(exc))
             continue
