@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import importlib
 import sys
-from typing import Callable
+from collections.abc import Callable
 
 # name -> (module path, one-line help). A new command is one line here.
 COMMANDS: dict[str, tuple[str, str]] = {

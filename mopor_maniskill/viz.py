@@ -7,15 +7,16 @@ plotting logic of its own.
 from __future__ import annotations
 
 import math
-from typing import Iterable, Literal, Sequence
+from collections.abc import Iterable, Sequence
+from typing import Literal
 
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.patches import Polygon, Rectangle  # noqa: E402
+import matplotlib.pyplot as plt
+from matplotlib.patches import Polygon, Rectangle
 
-from .core.episode import EpisodeSpec  # noqa: E402
+from .core.episode import EpisodeSpec
 
 ROOM_COLORS = {
     "living_room": "#f3e6cf", "kitchen": "#e6eef2", "bedroom": "#efe0e6", "bathroom": "#dcecf5",

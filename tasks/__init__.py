@@ -3,7 +3,7 @@
 Importing this package registers the ``mopor_base`` agent and the ``MoPOR-Rearrange-v1`` env.
 """
 
-from .agents.mobile_base import MoPORBase  # noqa: F401  (registers the agent)
-from .envs.rearrange import MoPORRearrangeEnv  # noqa: F401  (registers the env)
+from .agents.mobile_base import MoPORBase
+from .envs.rearrange import MoPORRearrangeEnv
 
 __all__ = ["MoPORBase", "MoPORRearrangeEnv"]

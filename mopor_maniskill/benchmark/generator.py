@@ -21,16 +21,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.agent_model import CAMERA_FOV_RAD, camera_pose
 from ..core.default_episode import collision_tags
 from ..core.episode import EpisodeSpec, EpisodeTags, ObjectSpec, Placement, Pose2D, ReceptacleSpec
 from ..core.layout import LayoutConfig, furnish, generate_layout
 from ..core.object_catalog import OBJECT_CATEGORIES, ObjectCategory
 from ..core.placement import SurfaceSlot, footprint_rect, surface_rect
-from ..core.visibility import VisibilityConfig, object_visibility, scene_boxes, _project, _rays_blocked
-from ..core.agent_model import CAMERA_FOV_RAD, camera_pose
+from ..core.visibility import (
+    VisibilityConfig,
+    _project,
+    _rays_blocked,
+    object_visibility,
+    scene_boxes,
+)
 from .splits import SplitConfig, get_split
 
-__all__ = ["GenerationError", "GeneratorConfig", "generate_episode", "episode_seed", "check_request"]
+__all__ = ["GenerationError", "GeneratorConfig", "check_request", "episode_seed", "generate_episode"]
 
 GENERATOR_VERSION = "mopor-gen/1"
 Rect = tuple[float, float, float, float]

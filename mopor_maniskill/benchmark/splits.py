@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["SplitConfig", "SPLITS", "get_split"]
+__all__ = ["SPLITS", "SplitConfig", "get_split"]
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,17 @@ import numpy as np
 
 from .episode import Pose2D
 
-__all__ = ["AGENT_RADIUS_M", "CAMERA_HEIGHT_M", "CAMERA_FORWARD_M", "CAMERA_PITCH_RAD", "CAMERA_FOV_RAD",
-           "CAMERA_NEAR_M", "CAMERA_FAR_M", "camera_pose", "intrinsics"]
+__all__ = [
+    "AGENT_RADIUS_M",
+    "CAMERA_FAR_M",
+    "CAMERA_FORWARD_M",
+    "CAMERA_FOV_RAD",
+    "CAMERA_HEIGHT_M",
+    "CAMERA_NEAR_M",
+    "CAMERA_PITCH_RAD",
+    "camera_pose",
+    "intrinsics",
+]
 
 AGENT_RADIUS_M = 0.22
 CAMERA_HEIGHT_M = 1.3

@@ -17,7 +17,7 @@ from .layout import LayoutConfig, furnish, generate_layout
 from .object_catalog import OBJECT_CATEGORIES, ObjectCategory
 from .placement import SurfaceOccupancy, SurfaceSlot, footprint_rect, sample_placement
 
-__all__ = ["default_episode", "slots_for_place", "collision_tags", "find_start_pose", "fov_visible"]
+__all__ = ["collision_tags", "default_episode", "find_start_pose", "fov_visible", "slots_for_place"]
 
 AGENT_RADIUS_M = 0.25
 CAMERA_HFOV_RAD = math.radians(90)

@@ -30,9 +30,23 @@ RoomType = Literal[
 Observability = Literal["visible", "po", "fo"]
 
 __all__ = [
-    "SCHEMA", "RoomType", "Observability", "Pose2D", "Room", "Doorway", "Layout", "JointSpec",
-    "SurfaceSpec", "ReceptacleSpec", "Placement", "ObjectSpec", "EpisodeTags", "EpisodeSpec",
-    "EpisodeSpecError", "load_episode", "save_episode",
+    "SCHEMA",
+    "Doorway",
+    "EpisodeSpec",
+    "EpisodeSpecError",
+    "EpisodeTags",
+    "JointSpec",
+    "Layout",
+    "ObjectSpec",
+    "Observability",
+    "Placement",
+    "Pose2D",
+    "ReceptacleSpec",
+    "Room",
+    "RoomType",
+    "SurfaceSpec",
+    "load_episode",
+    "save_episode",
 ]
 
 
@@ -323,7 +337,7 @@ class EpisodeSpec:
         return json.dumps(self.to_dict(), indent=indent, sort_keys=False) + "\n"
 
     @classmethod
-    def from_dict(cls, data: dict, source: str = "<dict>") -> "EpisodeSpec":
+    def from_dict(cls, data: dict, source: str = "<dict>") -> EpisodeSpec:
         if not isinstance(data, dict):
             raise EpisodeSpecError(source, "", "a JSON object", data)
         schema = data.get("schema")
@@ -337,7 +351,7 @@ class EpisodeSpec:
             raise EpisodeSpecError(exc.source, exc.field, exc.expected) from None
 
     @classmethod
-    def from_json(cls, text: str, source: str = "<string>") -> "EpisodeSpec":
+    def from_json(cls, text: str, source: str = "<string>") -> EpisodeSpec:
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:

@@ -17,7 +17,7 @@ from typing import Literal
 from .episode import JointSpec, SurfaceSpec
 
 PANEL = 0.02  # panel thickness, m
-__all__ = ["BoxPart", "JointModel", "FurnitureModel", "build_furniture", "FURNITURE_KINDS"]
+__all__ = ["FURNITURE_KINDS", "BoxPart", "FurnitureModel", "JointModel", "build_furniture"]
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ from .episode import Doorway, Layout, Pose2D, ReceptacleSpec, Room
 from .furniture import build_furniture
 from .receptacle_catalog import ROOM_FURNISHING, receptacle_category
 
-__all__ = ["LayoutConfig", "generate_layout", "furnish", "room_types_for"]
+__all__ = ["LayoutConfig", "furnish", "generate_layout", "room_types_for"]
 
 CORE_ROOMS = ("living_room", "kitchen", "bedroom", "bathroom")
 EXTRA_ROOMS = ("bedroom", "dining_room", "office", "hallway", "kids_room", "laundry_room",

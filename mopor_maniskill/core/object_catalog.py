@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-__all__ = ["ObjectCategory", "OBJECT_CATEGORIES", "object_category"]
+__all__ = ["OBJECT_CATEGORIES", "ObjectCategory", "object_category"]
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ import numpy as np
 
 from .episode import Placement, ReceptacleSpec, SurfaceSpec
 
-__all__ = ["SurfaceSlot", "surface_rect", "footprint_rect", "SurfaceOccupancy", "sample_placement"]
+__all__ = ["SurfaceOccupancy", "SurfaceSlot", "footprint_rect", "sample_placement", "surface_rect"]
 
 Rect = tuple[float, float, float, float]
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-__all__ = ["ReceptacleCategory", "RECEPTACLE_CATEGORIES", "ROOM_FURNISHING", "receptacle_category"]
+__all__ = ["RECEPTACLE_CATEGORIES", "ROOM_FURNISHING", "ReceptacleCategory", "receptacle_category"]
 
 
 @dataclass(frozen=True)

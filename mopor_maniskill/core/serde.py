@@ -14,7 +14,7 @@ import types
 import typing
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
-__all__ = ["ContractError", "to_jsonable", "from_jsonable"]
+__all__ = ["ContractError", "from_jsonable", "to_jsonable"]
 
 
 class ContractError(ValueError):

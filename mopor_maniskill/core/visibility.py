@@ -30,7 +30,7 @@ from .object_catalog import object_category
 from .receptacle_catalog import receptacle_category
 from .walls import wall_segments
 
-__all__ = ["VisibilityConfig", "ObjectVisibility", "scene_boxes", "object_visibility"]
+__all__ = ["ObjectVisibility", "VisibilityConfig", "object_visibility", "scene_boxes"]
 
 Label = Literal["visible", "hidden", "ambiguous"]
 

@@ -25,8 +25,8 @@ from .receptacle_grid import ReceptacleGrid
 
 __all__ = [
     "AT_GOAL_M",
-    "ObjectEntry",
     "ObjectBelief",
+    "ObjectEntry",
     "ObjectStatus",
     "ReceptacleEntry",
     "SkillResult",

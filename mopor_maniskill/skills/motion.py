@@ -9,12 +9,12 @@ simulator reports, not from the waypoints.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["MotionResult", "base_pose", "drive_along", "turn_to", "hold"]
+__all__ = ["MotionResult", "base_pose", "drive_along", "hold", "turn_to"]
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,6 @@ from importlib import resources
 
 import numpy as np
 import sapien
-
 from mani_skill.agents.base_agent import BaseAgent, Keyframe
 from mani_skill.agents.controllers import PDBaseVelControllerConfig, PDJointPosControllerConfig
 from mani_skill.agents.registration import register_agent

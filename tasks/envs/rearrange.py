@@ -9,7 +9,6 @@ from typing import Any
 import numpy as np
 import sapien
 import torch
-
 from mani_skill.envs.sapien_env import BaseEnv
 from mani_skill.sensors.camera import CameraConfig
 from mani_skill.utils import sapien_utils
@@ -19,13 +18,13 @@ from mani_skill.utils.structs.pose import Pose
 from mopor_maniskill.core.default_episode import default_episode
 from mopor_maniskill.core.episode import EpisodeSpec, EpisodeSpecError, load_episode
 
-from ..agents.mobile_base import CAMERA_UID, MoPORBase
+from ..agents.mobile_base import MoPORBase
 from ..scene.apartment import ApartmentSceneBuilder, SegmentInfo, yaw_quat
 
 SUCCESS_THRESHOLD_M = 0.10
 PHASES = ("goal", "current")
 
-__all__ = ["MoPORRearrangeEnv", "SUCCESS_THRESHOLD_M"]
+__all__ = ["SUCCESS_THRESHOLD_M", "MoPORRearrangeEnv"]
 
 
 @register_env("MoPOR-Rearrange-v1", max_episode_steps=100_000)

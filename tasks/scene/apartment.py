@@ -14,14 +14,12 @@ from typing import Literal
 import numpy as np
 import sapien
 import torch
-
 from mani_skill.utils.structs.pose import Pose
 
 from mopor_maniskill.core.episode import EpisodeSpec, ReceptacleSpec
 from mopor_maniskill.core.furniture import BoxPart, FurnitureModel, build_furniture
 from mopor_maniskill.core.object_catalog import object_category
 from mopor_maniskill.core.receptacle_catalog import receptacle_category
-
 from mopor_maniskill.core.walls import wall_segments
 
 AssetTier = Literal["primitive", "real"]

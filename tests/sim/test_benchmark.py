@@ -2,7 +2,6 @@
 and objects rest where the generator put them."""
 
 import gymnasium as gym
-import numpy as np
 import pytest
 
 import mopor_maniskill  # noqa: F401

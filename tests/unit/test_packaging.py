@@ -1,7 +1,8 @@
 """The wheel must contain every subpackage: the explicit `packages` list matches the folders."""
 
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 ROOT = Path(__file__).resolve().parents[2]
 MAPPING = {"mopor_maniskill": ROOT / "mopor_maniskill", "mopor_maniskill.tasks": ROOT / "tasks",

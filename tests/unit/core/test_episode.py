@@ -5,7 +5,13 @@ import json
 import pytest
 
 from mopor_maniskill.core.default_episode import default_episode
-from mopor_maniskill.core.episode import SCHEMA, EpisodeSpec, EpisodeSpecError, load_episode, save_episode
+from mopor_maniskill.core.episode import (
+    SCHEMA,
+    EpisodeSpec,
+    EpisodeSpecError,
+    load_episode,
+    save_episode,
+)
 
 
 @pytest.fixture(scope="module")
