@@ -308,7 +308,9 @@ class _Attempt:
             for slot, _w in slots:
                 pts = None
                 if kind == "visible":
-                    pts = self._big_enough(vis_points.get(slot.key), size, slot.surface.z + size[2] / 2)
+                    # both the object and its partner (which will stand here) must look big enough
+                    small = tuple(min(a, b) for a, b in zip(size, partner_size or size))
+                    pts = self._big_enough(vis_points.get(slot.key), small, slot.surface.z + small[2] / 2)
                     if pts is None:
                         continue
                 elif kind == "po" and slot.key in vis_points:
@@ -440,7 +442,8 @@ class _Attempt:
         bulky = {i for i in remaining if sizes[i][0] * sizes[i][1] > 0.05}
         by_view = sorted(remaining, key=lambda i: (i in bulky, -extent(i)))
         vis_set = by_view[: quota["visible"]]
-        rest_i = sorted((i for i in remaining if i not in vis_set), key=lambda i: sizes[i][0] * sizes[i][1] * sizes[i][2])
+        rest_i = sorted((i for i in remaining if i not in vis_set),
+                        key=lambda i: (sizes[i][0] * sizes[i][1], sizes[i][2]))  # smallest footprint first
         fo_set = rest_i[: quota["fo"]]
         po_set = rest_i[quota["fo"]:]
         remaining = vis_set + fo_set + po_set
