@@ -1,0 +1,145 @@
+"""Per-frame detections in two modes, with optional detector noise.
+
+- ``gt``: instance ids from the simulator segmentation and geometry from the simulator's poses
+  (the boxes passed in ``gt_boxes``): an upper bound for perception.
+- ``rgbd``: labels from the segmentation masks, geometry from the depth image only: the
+  masked pixels are back-projected into world points; boxes are fitted after fusing views
+  (:mod:`mopor_maniskill.perception.fusion`).
+
+Noise stands in for a learned detector: each instance in each frame is dropped with
+``miss_rate`` and its label replaced by another known label with ``confusion_rate``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Literal, Protocol
+
+import numpy as np
+
+from mopor_maniskill.core.boxes import Box3D
+
+from .frames import CameraFrame, backproject
+
+__all__ = ["Detection", "PerceptionConfig", "PerceptionError", "SegmentLabel", "detect"]
+
+Mode = Literal["gt", "rgbd"]
+
+
+class PerceptionError(ValueError):
+    """Bad perception input or configuration; the message names the field."""
+
+
+class SegmentLabel(Protocol):
+    """What a segmentation id denotes (the env's ``SegmentInfo`` satisfies this)."""
+
+    kind: str
+    id: str
+    category: str
+    room: str
+
+
+@dataclass(frozen=True)
+class PerceptionConfig:
+    """How frames become detections."""
+
+    mode: Mode = "gt"
+    """'gt' (simulator poses) or 'rgbd' (geometry from depth back-projection)."""
+    min_pixels: int = 4
+    """An instance needs at least this many pixels in a frame to be detected."""
+    max_depth_m: float = 8.0
+    """Depth returns farther than this are ignored in rgbd mode (noisy at 128 px)."""
+    miss_rate: float = 0.0
+    """Probability that an instance visible in a frame is not detected in it."""
+    confusion_rate: float = 0.0
+    """Probability that a detected object's label is replaced by another known label."""
+    max_points_per_instance: int = 6000
+    """Fused point clouds are randomly thinned to this many points per instance."""
+    outlier_neighbours: int = 12
+    """open3d statistical outlier removal: neighbours considered per point."""
+    outlier_std_ratio: float = 2.0
+    """open3d statistical outlier removal: points beyond this many std devs are dropped."""
+    cluster_eps_m: float = 0.05
+    """open3d DBSCAN radius; the largest cluster of an instance is kept."""
+    seed: int = 0
+    """Seed of the noise generator."""
+
+    def __post_init__(self):
+        if self.mode not in ("gt", "rgbd"):
+            raise PerceptionError(f"PerceptionConfig.mode must be 'gt' or 'rgbd', got {self.mode!r}")
+        for name in ("miss_rate", "confusion_rate"):
+            v = getattr(self, name)
+            if not (0.0 <= v <= 1.0):
+                raise PerceptionError(f"PerceptionConfig.{name} must be in [0, 1], got {v}")
+        if self.min_pixels < 1:
+            raise PerceptionError(f"PerceptionConfig.min_pixels must be >= 1, got {self.min_pixels}")
+
+
+@dataclass(frozen=True, eq=False)
+class Detection:
+    """One instance seen in one frame.
+
+    ``kind`` object / receptacle; ``instance_id`` the object or receptacle id; ``label`` the
+    (possibly confused) category; ``points`` its world points (rgbd mode; None in gt mode);
+    ``box`` its simulator box (gt mode; None in rgbd mode).
+    """
+
+    kind: str
+    instance_id: str
+    label: str
+    room: str
+    pixels: int
+    points: np.ndarray | None = None
+    box: Box3D | None = None
+
+
+def detect(frame: CameraFrame, segment_table: Mapping[int, SegmentLabel], config: PerceptionConfig,
+           gt_boxes: Mapping[str, Box3D] | None = None, labels: Sequence[str] = (),
+           rng: np.random.Generator | None = None) -> list[Detection]:
+    """Objects and receptacles in ``frame``.
+
+    ``segment_table`` maps segmentation ids to what they denote (articulated receptacles have
+    one id per link: they are merged per receptacle). ``gt_boxes`` (id -> box) is required in gt
+    mode. ``labels`` are the object labels a confused detector may output instead.
+    """
+    if config.mode == "gt" and gt_boxes is None:
+        raise PerceptionError("gt mode needs gt_boxes (simulator boxes per object/receptacle id)")
+    rng = rng if rng is not None else np.random.default_rng(config.seed)
+    seg = frame.segmentation
+    ids, counts = np.unique(seg, return_counts=True)
+    groups: dict[tuple[str, str], list[int]] = {}
+    info_of: dict[tuple[str, str], SegmentLabel] = {}
+    pix: dict[tuple[str, str], int] = {}
+    for sid, n in zip(ids.tolist(), counts.tolist()):
+        info = segment_table.get(int(sid))
+        if info is None or info.kind not in ("object", "receptacle"):
+            continue
+        key = (info.kind, info.id)
+        groups.setdefault(key, []).append(int(sid))
+        info_of[key] = info
+        pix[key] = pix.get(key, 0) + int(n)
+    out: list[Detection] = []
+    for key in sorted(groups):
+        kind, iid = key
+        if pix[key] < config.min_pixels:
+            continue
+        if config.miss_rate > 0 and rng.random() < config.miss_rate:
+            continue
+        info = info_of[key]
+        label = info.category
+        if kind == "object" and config.confusion_rate > 0 and rng.random() < config.confusion_rate:
+            others = [x for x in labels if x != label]
+            if others:
+                label = str(others[int(rng.integers(len(others)))])
+        if config.mode == "gt":
+            if iid not in gt_boxes:
+                raise PerceptionError(f"gt_boxes has no box for {kind} {iid!r}")
+            out.append(Detection(kind, iid, label, info.room, pix[key], box=gt_boxes[iid]))
+            continue
+        mask = np.isin(seg, groups[key]) & (frame.depth_m <= config.max_depth_m)
+        pts = backproject(frame, mask)
+        if len(pts) < config.min_pixels:
+            continue
+        out.append(Detection(kind, iid, label, info.room, pix[key], points=pts))
+    return out

@@ -1,0 +1,87 @@
+"""Goal-state exploration: visit every room and every receptacle, open what opens, look.
+
+The agent spins at the centre of each room (``spin_headings`` views), then visits the
+receptacles in greedy nearest-first order: it stands in front of each and looks; articulated
+ones are opened one group at a time (all doors of a cabinet together, each drawer alone),
+looked into and closed. Every processed view feeds the context's perceivers, whose memories
+then hold ``O`` and ``R``. Viewpoints come from the episode's rooms and furniture poses (the
+map), not from the objects.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+from mopor_maniskill.core.world_model import SkillResult
+
+from . import motion
+from .primitives import SkillContext, _Tracker, close_receptacle, navigate, open_receptacle
+from .scene import open_stand_distance
+
+__all__ = ["ExplorationReport", "explore"]
+
+
+@dataclass(frozen=True)
+class ExplorationReport:
+    """What an exploration did: skill results, metres, control steps, views, seconds."""
+
+    results: tuple[SkillResult, ...]
+    traversal_m: float
+    sim_steps: int
+    n_views: int
+    seconds: float
+
+    @property
+    def n_failed(self) -> int:
+        return sum(not r.success for r in self.results)
+
+
+def _groups(rec) -> list[tuple[str, ...]]:
+    doors = tuple(j.name for j in rec.joints if j.kind == "revolute")
+    drawers = [(j.name,) for j in rec.joints if j.kind == "prismatic"]
+    return ([doors] if doors else []) + drawers
+
+
+def explore(ctx: SkillContext, spin_headings: int = 8, open_containers: bool = True,
+            close_view_m: float = 0.35) -> ExplorationReport:
+    """Explore the env's current scene (normally reset to the goal phase)."""
+    t0 = time.perf_counter()
+    views0 = ctx.n_views
+    results: list[SkillResult] = []
+    spec = ctx.spec
+    for room in spec.layout.rooms:
+        app = ctx.geodesics.approach(room.center)
+        if not app.ok:
+            results.append(SkillResult("navigate", False, f"room {room.id}: {app.reason}"))
+            continue
+        results.append(navigate(ctx, app.xy))
+        t = _Tracker(ctx)
+        yaw0 = motion.base_pose(ctx.env)[2]
+        for k in range(spin_headings):
+            motion.turn_to(ctx.env, yaw0 + 2 * math.pi * k / spin_headings, on_step=t.on_step)
+            t.view()
+        results.append(t.result("look", True))
+    todo = list(spec.receptacles)
+    while todo:
+        p = motion.base_pose(ctx.env)
+        rec = min(todo, key=lambda r: math.hypot(r.pose.x - p[0], r.pose.y - p[1]))
+        todo.remove(rec)
+        if not rec.articulated:
+            # a far and a near view: the near one looks over basin walls and into shelves
+            for dist in (0.6, close_view_m):
+                results.append(navigate(ctx, rec.id, distance_m=dist))
+            continue
+        nav = navigate(ctx, rec.id, distance_m=open_stand_distance(rec))
+        results.append(nav)
+        if not (nav.success and open_containers):
+            continue
+        for group in _groups(rec):
+            results.append(open_receptacle(ctx, rec.id, joint=group))
+            results.append(navigate(ctx, rec.id, distance_m=0.75))  # a closer, steeper look inside
+            results.append(navigate(ctx, rec.id, distance_m=open_stand_distance(rec)))
+            results.append(close_receptacle(ctx, rec.id, joint=group))
+    return ExplorationReport(tuple(results), float(sum(r.traversal_m for r in results)),
+                             int(sum(r.sim_steps for r in results)), ctx.n_views - views0,
+                             time.perf_counter() - t0)

@@ -1,0 +1,145 @@
+"""Simulator-side geometry the skills need: boxes, supports, joint states, stand points.
+
+These read the env (``env.unwrapped``: scene builder, receptacle links, joint positions); they
+are the skill layer's ground truth, used by the scripted tidy and by gt-mode perception.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mopor_maniskill.core.boxes import Box3D
+from mopor_maniskill.core.episode import EpisodeSpec, ReceptacleSpec
+
+__all__ = [
+    "HOLD_FORWARD_M",
+    "OPEN_FRACTION",
+    "REACH_M",
+    "any_joint_open",
+    "enclosure_joints",
+    "gt_boxes",
+    "is_enclosure_open",
+    "object_box",
+    "object_yaw",
+    "open_stand_distance",
+    "stand_candidates",
+    "support_of",
+]
+
+REACH_M = 1.5
+"""Horizontal distance from the base centre within which the magic grasp can pick or place."""
+OPEN_FRACTION = 0.7
+"""A joint counts as open at this fraction of its travel (and closed within ``1 - OPEN_FRACTION``
+of its lower limit). The env's joint drives settle 5-20% short of their targets."""
+HOLD_FORWARD_M = 0.35
+"""The carried object rides this far in front of the base centre (the URDF's hold_link)."""
+
+
+def open_stand_distance(rec: ReceptacleSpec, holding: bool = False, clearance_m: float = 0.3) -> float:
+    """How far in front of a receptacle to stand while its doors swing or drawers slide out, so
+    the moving part clears the base (and the carried object when ``holding``)."""
+    doors = [j for j in rec.joints if j.kind == "revolute"]
+    reach = max([rec.size[0] / max(len(doors), 1)] if doors else [0.0])
+    reach = max([reach] + [j.upper for j in rec.joints if j.kind == "prismatic"])
+    return max(0.7, reach + clearance_m + (HOLD_FORWARD_M if holding else 0.0))
+
+
+def object_yaw(env, object_id: str) -> float:
+    q = np.asarray(env.unwrapped.scene_builder.objects[object_id]._objs[0].pose.q, dtype=float)  # wxyz
+    return float(2.0 * math.atan2(q[3], q[0]))
+
+
+def object_box(env, object_id: str, position=None) -> Box3D:
+    u = env.unwrapped
+    p = u.object_positions()[object_id] if position is None else position
+    return Box3D(tuple(float(v) for v in p), tuple(u.episode_spec.object(object_id).size), object_yaw(env, object_id))
+
+
+def gt_boxes(env) -> dict[str, Box3D]:
+    """Simulator boxes of every object (now) and receptacle (closed carcass), by id."""
+    u = env.unwrapped
+    spec = u.episode_spec
+    pos = u.object_positions()
+    out = {oid: Box3D(tuple(float(v) for v in p), tuple(spec.object(oid).size), object_yaw(env, oid))
+           for oid, p in pos.items()}
+    for r in spec.receptacles:
+        out[r.id] = Box3D((r.pose.x, r.pose.y, r.size[2] / 2), tuple(r.size), r.pose.yaw)
+    return out
+
+
+def _surface_T(env, rec: ReceptacleSpec, link: str) -> np.ndarray:
+    ent = env.unwrapped.scene_builder.receptacles[rec.id]
+    if rec.articulated and link != "body":
+        return ent.links_map[link].pose.to_transformation_matrix()[0].cpu().numpy()
+    c, s = math.cos(rec.pose.yaw), math.sin(rec.pose.yaw)
+    return np.array([[c, -s, 0, rec.pose.x], [s, c, 0, rec.pose.y], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+
+
+def support_of(env, object_id: str, position=None, margin_m: float = 0.03,
+               z_tol_m: float = 0.04) -> tuple[str, str] | None:
+    """(receptacle id, surface id) the object rests on now (or would rest on at ``position``)."""
+    u = env.unwrapped
+    spec = u.episode_spec
+    p = np.asarray(u.object_positions()[object_id] if position is None else position, dtype=float)
+    half_z = spec.object(object_id).size[2] / 2
+    best, best_dz = None, z_tol_m
+    for rec in spec.receptacles:
+        if math.hypot(p[0] - rec.pose.x, p[1] - rec.pose.y) > math.hypot(*rec.size[:2]) + 0.6:
+            continue
+        for s in rec.surfaces:
+            local = np.linalg.inv(_surface_T(env, rec, s.link)) @ np.array([p[0], p[1], p[2], 1.0])
+            if abs(local[0] - s.cx) <= s.hx + margin_m and abs(local[1] - s.cy) <= s.hy + margin_m:
+                dz = abs((local[2] - half_z) - s.z)  # object bottom vs resting plane, link frame
+                if dz <= best_dz:
+                    best, best_dz = (rec.id, s.id), dz
+    return best
+
+
+def enclosure_joints(spec: EpisodeSpec, receptacle_id: str, surface_id: str) -> tuple[str, ...]:
+    """Joints that must be open to reach a surface: every door of a cabinet, or one drawer."""
+    rec = spec.receptacle(receptacle_id)
+    s = rec.surface(surface_id)
+    if not s.enclosed or s.joint is None:
+        return ()
+    if rec.joint(s.joint).kind == "revolute":
+        return tuple(j.name for j in rec.joints if j.kind == "revolute")
+    return (s.joint,)
+
+
+def is_enclosure_open(env, receptacle_id: str, surface_id: str) -> bool:
+    u = env.unwrapped
+    rec = u.episode_spec.receptacle(receptacle_id)
+    names = enclosure_joints(u.episode_spec, receptacle_id, surface_id)
+    if not names:
+        return True
+    q = u.receptacle_qpos(receptacle_id)
+    idx = {j.name: i for i, j in enumerate(rec.joints)}
+    return all(q[idx[n]] >= rec.joint(n).lower + OPEN_FRACTION * (rec.joint(n).upper - rec.joint(n).lower)
+               for n in names)
+
+
+def any_joint_open(env, receptacle_id: str, fraction: float = 0.5) -> bool:
+    rec = env.unwrapped.episode_spec.receptacle(receptacle_id)
+    if not rec.articulated:
+        return True
+    q = env.unwrapped.receptacle_qpos(receptacle_id)
+    return any(q[i] >= j.lower + fraction * (j.upper - j.lower) for i, j in enumerate(rec.joints))
+
+
+def stand_candidates(rec: ReceptacleSpec, target_xy=None, distance_m: float = 0.6,
+                     front_only: bool = False) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    """(stand xy, face xy) in front of each side of a receptacle, front first.
+
+    The stand point is ``distance_m`` from that face, level with ``target_xy`` along it.
+    """
+    w, d = rec.size[0], rec.size[1]
+    tx, ty = (0.0, 0.0) if target_xy is None else rec.pose.inverse_transform(*target_xy)
+    lx = float(np.clip(tx, -w / 2 + 0.05, w / 2 - 0.05)) if w > 0.1 else 0.0
+    ly = float(np.clip(ty, -d / 2 + 0.05, d / 2 - 0.05)) if d > 0.1 else 0.0
+    sides = [(lx, -d / 2 - distance_m)]
+    if not front_only:
+        sides += [(w / 2 + distance_m, ly), (-w / 2 - distance_m, ly), (lx, d / 2 + distance_m)]
+    face = (rec.pose.x, rec.pose.y) if target_xy is None else (float(target_xy[0]), float(target_xy[1]))
+    return [(rec.pose.transform(*s), face) for s in sides]

@@ -1,0 +1,217 @@
+"""A scripted tidy with ground-truth positions: the skills' end-to-end check.
+
+Objects are restored in episode order. Before an object is carried to its goal, an object
+sitting on that goal is moved to a buffer (a free spot on some open surface, clear of every
+goal); containers are opened for the pick or the place and closed afterwards.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from mopor_maniskill.core.boxes import Box3D, BoxArray, boxes_overlap_matrix
+from mopor_maniskill.core.world_model import SkillResult
+
+from . import motion
+from .primitives import (
+    SkillContext,
+    _free_point_near,
+    close_receptacle,
+    navigate,
+    open_receptacle,
+    pick,
+    place,
+)
+from .scene import (
+    REACH_M,
+    enclosure_joints,
+    is_enclosure_open,
+    object_box,
+    open_stand_distance,
+    stand_candidates,
+    support_of,
+)
+
+__all__ = ["TidyReport", "find_buffer", "restore_object", "scripted_tidy"]
+
+
+@dataclass(frozen=True)
+class TidyReport:
+    """Outcome of one scripted tidy: every skill result, success, misplaced count, seconds."""
+
+    results: tuple[SkillResult, ...]
+    success: bool
+    num_misplaced: int
+    seconds: float
+    traversal_m: float
+
+
+class _Failed(Exception):
+    def __init__(self, result: SkillResult):
+        super().__init__(f"{result.skill}: {result.reason}")
+        self.result = result
+
+
+class _Run:
+    def __init__(self, ctx: SkillContext):
+        self.ctx = ctx
+        self.results: list[SkillResult] = []
+
+    def do(self, result: SkillResult) -> SkillResult:
+        self.results.append(result)
+        if not result.success:
+            raise _Failed(result)
+        return result
+
+
+def _misplaced(ctx: SkillContext, oid: str) -> bool:
+    u = ctx.env.unwrapped
+    return float(np.linalg.norm(u.object_positions()[oid] - u.goal_positions_now()[oid])) > 0.05
+
+
+def _goal_blockers(ctx: SkillContext, oid: str) -> list[str]:
+    spec = ctx.spec
+    o = spec.object(oid)
+    goal = Box3D(tuple(o.goal.position), tuple(o.size), o.goal.yaw)
+    others = [x.id for x in spec.objects if x.id != oid and x.id != ctx.env.unwrapped.held_object]
+    if not others:
+        return []
+    arr = BoxArray.from_boxes([object_box(ctx.env, x) for x in others])
+    hit = boxes_overlap_matrix(BoxArray.from_boxes([goal]), arr, tol_m=0.005)[0]
+    return [x for x, h in zip(others, hit) if h]
+
+
+def find_buffer(ctx: SkillContext, oid: str, near_xy, clearance_m: float = 0.03, step_m: float = 0.05):
+    """A free resting position for ``oid`` on an open (non-enclosed) surface near ``near_xy``,
+    clear of every object's current box and every goal and within reach of the drivable floor;
+    (receptacle id, surface id, xyz), or None."""
+    spec = ctx.spec
+    o = spec.object(oid)
+    taken = [object_box(ctx.env, x.id) for x in spec.objects if x.id != oid]
+    taken += [Box3D(tuple(x.goal.position), tuple(x.size), x.goal.yaw) for x in spec.objects]
+    taken_arr = BoxArray.from_boxes(taken)
+    half = max(o.size[0], o.size[1]) / 2 + clearance_m
+    cands = []
+    for r in spec.receptacles:
+        for s in r.surfaces:
+            if s.enclosed or s.max_height < o.size[2] + 0.02 or s.hx < half or s.hy < half:
+                continue
+            xs = np.arange(s.cx - s.hx + half, s.cx + s.hx - half + 1e-9, step_m)
+            ys = np.arange(s.cy - s.hy + half, s.cy + s.hy - half + 1e-9, step_m)
+            for lx in xs:
+                for ly in ys:
+                    wx, wy = r.pose.transform(float(lx), float(ly))
+                    cands.append((math.hypot(wx - near_xy[0], wy - near_xy[1]), r.id, s.id,
+                                  (wx, wy, s.z + o.size[2] / 2), r.pose.yaw))
+    cands.sort(key=lambda c: c[0])
+    # only spots the agent can later reach from the floor it can drive on
+    rows, cols = np.nonzero(ctx.geodesics.labels == ctx.geodesics.main_component)
+    floor = cKDTree(ctx.grid.cell_to_world(np.stack([rows, cols], axis=1)))
+    for _, rid, sid, xyz, yaw in cands[:4000]:
+        if floor.query(xyz[:2])[0] > REACH_M - 0.3:
+            continue
+        box = Box3D(xyz, (2 * half, 2 * half, o.size[2]), 0.0)
+        if not boxes_overlap_matrix(BoxArray.from_boxes([box]), taken_arr, tol_m=0.0)[0].any():
+            return rid, sid, xyz
+    return None
+
+
+def _open_for(run: _Run, rid: str, sid: str, sought) -> tuple[str, ...]:
+    ctx = run.ctx
+    joints = enclosure_joints(ctx.spec, rid, sid)
+    if not joints or is_enclosure_open(ctx.env, rid, sid):
+        return ()
+    # doors swing and drawers slide out toward the agent: with an object in hand (carried in
+    # front of the base) stand farther back so the moving part clears it
+    holding = ctx.env.unwrapped.held_object is not None
+    run.do(navigate(ctx, rid, sought=sought, distance_m=open_stand_distance(ctx.spec.receptacle(rid), holding)))
+    run.do(open_receptacle(ctx, rid, joint=joints, sought=sought))
+    return joints
+
+
+def _carry(run: _Run, oid: str, dst: tuple[str, str], target_fn, yaw: float) -> None:
+    ctx = run.ctx
+    sought = (oid,)
+    src = support_of(ctx.env, oid)
+    opened = _open_for(run, *src, sought) if src is not None else ()
+    run.do(navigate(ctx, oid, sought=sought))
+    run.do(pick(ctx, oid))
+    if opened:
+        # back off so the closing door or drawer clears the carried object
+        run.do(navigate(ctx, src[0], sought=sought, distance_m=open_stand_distance(ctx.spec.receptacle(src[0]), True)))
+        run.do(close_receptacle(ctx, src[0], joint=opened))
+    opened = _open_for(run, *dst, sought)
+    target = np.asarray(target_fn(), dtype=float)
+    run.do(_navigate_to_place(ctx, dst, target))
+    if opened and not is_enclosure_open(ctx.env, *dst):  # the approach nudged the door: open it again
+        run.do(open_receptacle(ctx, dst[0], joint=opened, sought=sought))
+    target = np.asarray(target_fn(), dtype=float)  # drawer goals move with the open drawer
+    run.do(place(ctx, oid, target, yaw))
+    if opened:
+        # step back out of the door's swing (the place stand is closer than the door is wide)
+        run.do(navigate(ctx, dst[0], sought=sought, distance_m=open_stand_distance(ctx.spec.receptacle(dst[0]))))
+        run.do(close_receptacle(ctx, dst[0], joint=opened))
+
+
+def _navigate_to_place(ctx: SkillContext, dst: tuple[str, str], target) -> SkillResult:
+    """Stand within reach of a place target on receptacle ``dst[0]`` (front only if articulated)."""
+    rec = ctx.spec.receptacle(dst[0])
+    pose = motion.base_pose(ctx.env)
+    best, best_d = None, math.inf
+    for stand, _ in stand_candidates(rec, (float(target[0]), float(target[1])), 0.7 if rec.articulated else 0.55,
+                                     front_only=rec.articulated):
+        app = ctx.geodesics.approach(stand, max_snap_m=0.4)
+        if not app.ok or math.hypot(app.xy[0] - target[0], app.xy[1] - target[1]) > REACH_M - 0.1:
+            continue
+        d = ctx.geodesics.distance((float(pose[0]), float(pose[1])), app.xy)
+        if d < best_d:
+            best, best_d = app.xy, d
+    if best is None:
+        near = _free_point_near(ctx, (float(target[0]), float(target[1])))
+        best = None if near is None else near[0]
+    if best is None:
+        return SkillResult("navigate", False, f"no reachable stand point to place on {dst[0]}")
+    return navigate(ctx, best, face=(float(target[0]), float(target[1])))
+
+
+def restore_object(run: _Run, oid: str, depth: int = 0) -> None:
+    ctx = run.ctx
+    if not _misplaced(ctx, oid):
+        return
+    o = ctx.spec.object(oid)
+    for b in _goal_blockers(ctx, oid):
+        if depth > 3:
+            raise _Failed(SkillResult("buffer", False, f"goal of {oid} still blocked after {depth} moves"))
+        buf = find_buffer(ctx, b, o.goal.position[:2])
+        if buf is None:
+            raise _Failed(SkillResult("buffer", False, f"no free buffer for {b}"))
+        rid, sid, xyz = buf
+        _carry(run, b, (rid, sid), lambda xyz=xyz: xyz, 0.0)
+    _carry(run, oid, (o.goal.receptacle_id, o.goal.surface_id),
+           lambda: ctx.env.unwrapped.goal_positions_now()[oid], o.goal.yaw)
+
+
+def scripted_tidy(ctx: SkillContext, max_rounds: int = 2) -> TidyReport:
+    """Tidy the current state of ``ctx.env`` (already reset to the current phase)."""
+    t0 = time.perf_counter()
+    run = _Run(ctx)
+    for _ in range(max_rounds):
+        todo = [o.id for o in ctx.spec.objects if _misplaced(ctx, o.id)]
+        if not todo:
+            break
+        for oid in todo:
+            try:
+                restore_object(run, oid)
+            except _Failed:
+                u = ctx.env.unwrapped
+                if u.held_object is not None:  # put it down where it is to keep going
+                    p = u.object_positions()[u.held_object]
+                    u.detach(tuple(float(v) for v in p), 0.0)
+    info = ctx.env.unwrapped.evaluate()
+    return TidyReport(tuple(run.results), bool(info["success"][0]), int(info["num_misplaced"][0]),
+                      time.perf_counter() - t0, float(sum(r.traversal_m for r in run.results)))

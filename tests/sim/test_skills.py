@@ -1,0 +1,142 @@
+"""Scripted skills in MoPOR-Rearrange-v1: navigation, open/close, pick, place, discovery."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+import mopor_maniskill  # noqa: F401  (registers the env)
+from mopor_maniskill.core.agent_model import AGENT_RADIUS_M
+from mopor_maniskill.core.default_episode import default_episode
+from mopor_maniskill.core.walls import wall_segments
+from mopor_maniskill.skills import motion
+from mopor_maniskill.skills.primitives import (
+    SkillContext,
+    look,
+    navigate,
+    open_receptacle,
+    pick,
+    place,
+)
+from mopor_maniskill.skills.scene import open_stand_distance, support_of
+from mopor_maniskill.skills.tidy import find_buffer
+
+pytestmark = pytest.mark.sim
+
+
+@pytest.fixture(scope="module")
+def env():
+    torch.set_num_threads(1)
+    spec = default_episode(0)
+    e = gym.make("MoPOR-Rearrange-v1", episode=spec.to_dict(), obs_mode="rgb+depth+segmentation",
+                 control_mode="pd_base_pos", camera_width=128, camera_height=128)
+    e.reset()
+    yield e
+    e.close()
+
+
+def _wall_distance(layout, xy) -> float:
+    best = math.inf
+    for s in wall_segments(layout):
+        along, across = (xy[0], xy[1]) if s.axis == "x" else (xy[1], xy[0])
+        d_along = max(0.0, s.lo - along, along - s.hi)
+        best = min(best, math.hypot(d_along, max(0.0, abs(across - s.coord) - layout.wall_thickness / 2)))
+    return best
+
+
+def test_navigation_follows_the_path_through_doorways_and_measures_metres(env):
+    env.reset()
+    ctx = SkillContext(env, record_trajectory=True)
+    spec = ctx.spec
+    start = motion.base_pose(env)
+    far = max(spec.layout.rooms, key=lambda r: math.hypot(r.center[0] - start[0], r.center[1] - start[1]))
+    goal = ctx.geodesics.approach(far.center).xy
+    res = navigate(ctx, goal)
+    assert res.success, res.reason
+    end = motion.base_pose(env)
+    assert math.hypot(end[0] - goal[0], end[1] - goal[1]) < 0.1
+    assert spec.layout.room_at(*end[:2]).id == far.id != spec.layout.room_at(*start[:2]).id
+    # the base really moved and never came closer to a wall than its radius allows
+    traj = np.array(ctx.trajectory)
+    assert len(traj) == res.sim_steps
+    assert min(_wall_distance(spec.layout, p[:2]) for p in traj) >= AGENT_RADIUS_M - 0.03
+    steps = np.linalg.norm(np.diff(np.vstack([start[:2], traj[:, :2]]), axis=0), axis=1)
+    assert res.traversal_m == pytest.approx(steps.sum(), rel=1e-6)
+    assert res.traversal_m == pytest.approx(res.detail["path_length_m"], rel=0.05)
+
+
+def test_unreachable_and_unknown_targets_fail_with_a_reason(env):
+    ctx = SkillContext(env)
+    x0, y0, x1, y1 = ctx.spec.layout.bounds
+    res = navigate(ctx, (x1 + 5.0, y1 + 5.0))
+    assert not res.success and "no path" in res.reason and res.sim_steps == 0
+    assert "unknown navigation target" in navigate(ctx, "no_such_thing").reason
+
+
+def test_pick_in_closed_fridge_fails_until_opened_then_place_settles(env):
+    env.reset()
+    ctx = SkillContext(env)
+    spec = ctx.spec
+    fridge = next(r for r in spec.receptacles if r.category == "fridge")
+    inside = next(o for o in spec.objects if o.current.receptacle_id == fridge.id)
+    assert navigate(ctx, fridge.id, distance_m=open_stand_distance(fridge)).success
+    res = pick(ctx, inside.id)
+    assert not res.success and "inside closed" in res.reason
+    assert env.unwrapped.held_object is None
+    opened = open_receptacle(ctx, fridge.id)
+    assert opened.success, opened.reason
+    # seen-empty: the open fridge holds the sought orange, not a book elsewhere
+    other = next(o for o in spec.objects if o.current.receptacle_id != fridge.id)
+    assert fridge.id not in look(ctx, sought=[inside.id]).seen_empty_receptacles
+    assert fridge.id in look(ctx, sought=[other.id]).seen_empty_receptacles
+    assert navigate(ctx, inside.id).success
+    got = pick(ctx, inside.id)
+    assert got.success, got.reason
+    assert env.unwrapped.held_object == inside.id
+    rid, sid, xyz = find_buffer(ctx, inside.id, (fridge.pose.x, fridge.pose.y))
+    assert not spec.receptacle(rid).surface(sid).enclosed
+    target = np.array(xyz)
+    from mopor_maniskill.skills.tidy import _navigate_to_place
+    assert _navigate_to_place(ctx, (rid, sid), target).success
+    put = place(ctx, inside.id, target)
+    assert put.success, put.reason
+    assert env.unwrapped.held_object is None
+    motion.hold(env, 20)
+    assert np.linalg.norm(env.unwrapped.object_positions()[inside.id] - target) <= 0.05
+    assert support_of(env, inside.id) == (rid, sid)
+
+
+def test_an_object_left_on_the_route_is_discovered(env):
+    env.reset()
+    ctx = SkillContext(env)
+    u = env.unwrapped
+    spec = ctx.spec
+    start = motion.base_pose(env)
+    far = max(spec.layout.rooms, key=lambda r: math.hypot(r.center[0] - start[0], r.center[1] - start[1]))
+    path = ctx.geodesics.path((float(start[0]), float(start[1])), ctx.geodesics.approach(far.center).xy)
+    # drop an object on the floor beside the middle of the route, out of the start view
+    wps = path.waypoints
+    seg = np.linalg.norm(np.diff(wps, axis=0), axis=1)
+    k = int(np.searchsorted(np.cumsum(seg), seg.sum() / 2))
+    mid = (wps[k] + wps[k + 1]) / 2
+    obj = min(spec.objects, key=lambda o: o.size[2])
+    d = (wps[k + 1] - wps[k]) / max(np.linalg.norm(wps[k + 1] - wps[k]), 1e-9)
+    spot = None
+    for side in (0.45, -0.45, 0.35, -0.35):
+        p = mid + side * np.array([-d[1], d[0]])
+        if ctx.grid.is_free(p):
+            spot = p
+            break
+    assert spot is not None
+    u.attach(obj.id)
+    u.detach((float(spot[0]), float(spot[1]), obj.size[2] / 2 + 0.01), 0.0)
+    motion.hold(env, 10)
+    assert obj.id not in look(ctx).seen_objects
+    res = navigate(ctx, path.waypoints[-1], sought=[obj.id])
+    assert res.success, res.reason
+    assert obj.id in res.seen_objects
+    assert set(res.seen_empty_receptacles) <= set(res.seen_receptacles)
