@@ -71,6 +71,12 @@ class BufferResult:
     elapsed_s: float
     reason: str = ""
 
+    @classmethod
+    def not_found(cls, yaw: float, n_evaluations: int, iterations: int, elapsed_s: float,
+                  reason: str) -> BufferResult:
+        """A failed search: no position, objective 0, ``reason`` says which rule failed."""
+        return cls(False, None, yaw, None, None, 0.0, None, n_evaluations, iterations, elapsed_s, reason)
+
 
 class BufferSpace:
     """A grid prepared for many buffer searches (summed-area table of ``static_free``, surface
@@ -223,14 +229,8 @@ class BufferSpace:
             d2 = ((g.cell_xyz[cand] - target) ** 2).sum(1)
             cand = cand[d2 <= r * r]
         if len(cand) == 0:
-            return BufferResult(
-                False,
-                None,
+            return BufferResult.not_found(
                 query.box.yaw,
-                None,
-                None,
-                0.0,
-                None,
                 0,
                 0,
                 time.perf_counter() - t0,
@@ -272,14 +272,8 @@ class BufferSpace:
             if time.perf_counter() - t0 > cfg.time_budget_s:
                 break
         if best_cell < 0:
-            return BufferResult(
-                False,
-                None,
+            return BufferResult.not_found(
                 query.box.yaw,
-                None,
-                None,
-                0.0,
-                None,
                 n_eval,
                 it,
                 time.perf_counter() - t0,
@@ -333,19 +327,7 @@ class BufferSpace:
                 f"{n_clear} free cells have room and overlap nothing, "
                 "but reachable() rejected them all"
             )
-        return BufferResult(
-            False,
-            None,
-            query.box.yaw,
-            None,
-            None,
-            0.0,
-            None,
-            n_eval,
-            1,
-            time.perf_counter() - t0,
-            why,
-        )
+        return BufferResult.not_found(query.box.yaw, n_eval, 1, time.perf_counter() - t0, why)
 
 
 def _pairwise(a: BoxArray, b: BoxArray, cfg: CEMConfig) -> np.ndarray:
@@ -383,14 +365,8 @@ def find_buffer(
     ex = space.exhaustive(query)
     if ex.found:
         return ex
-    return BufferResult(
-        False,
-        None,
+    return BufferResult.not_found(
         query.box.yaw,
-        None,
-        None,
-        0.0,
-        None,
         res.n_evaluations + ex.n_evaluations,
         res.iterations,
         res.elapsed_s + ex.elapsed_s,
