@@ -102,7 +102,6 @@ def generate_layout(seed: int, config: LayoutConfig = LayoutConfig()) -> Layout:
             for cc in range(c, n_cols if c == last_c else c + 1):
                 cell_room[(r, cc)] = rid
     # adjacency between rooms with their shared wall segment
-    by_id = {rm.id: rm for rm in rooms}
     adj: dict[tuple[str, str], tuple[str, float, float, float]] = {}
     for a in rooms:
         for b in rooms:
@@ -134,7 +133,6 @@ def generate_layout(seed: int, config: LayoutConfig = LayoutConfig()) -> Layout:
         t = round(t, 2)
         x, y = (t, coord) if axis == "x" else (coord, t)
         doorways.append(Doorway(f"door_{k}", e[0], e[1], x, y, config.door_width, axis))
-    _ = by_id
     return Layout(seed=int(seed), rooms=tuple(rooms), doorways=tuple(doorways),
                   wall_height=config.wall_height, wall_thickness=config.wall_thickness)
 

@@ -11,7 +11,6 @@ import dataclasses
 import enum
 import math
 import types
-import typing
 from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
 __all__ = ["ContractError", "from_jsonable", "to_jsonable"]
@@ -143,6 +142,3 @@ def from_jsonable(tp: Any, data: Any, source: str = "<data>", field: str = "") -
         return data
     raise TypeError(f"serde: unsupported type {tp!r} at {field}")
 
-
-# keep typing imported for users of get_type_hints on forward references
-_ = typing

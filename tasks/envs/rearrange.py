@@ -128,9 +128,8 @@ class MoPORRearrangeEnv(BaseEnv):
 
     # ------------------------------------------------------------------ ManiSkill hooks
     def _load_agent(self, options: dict):
-        s = self._spec.agent_start
+        # the base sits at the world origin; its virtual joints carry it to the start pose
         super()._load_agent(options, sapien.Pose(p=[0, 0, 0]))
-        _ = s
 
     def _load_scene(self, options: dict):
         self.scene_builder = ApartmentSceneBuilder(self, self._spec, self.asset_tier)

@@ -241,7 +241,6 @@ class ApartmentSceneBuilder:
     def segment_table(self) -> dict[int, SegmentInfo]:
         """Segmentation id -> what it denotes (every link of an articulated receptacle included)."""
         table: dict[int, SegmentInfo] = {}
-        rooms = {r.id: r for r in self.spec.layout.rooms}
         for oid, actor in self.objects.items():
             o = self.spec.object(oid)
             room = self.spec.receptacle(o.current.receptacle_id).room
@@ -257,7 +256,6 @@ class ApartmentSceneBuilder:
             table[int(w._objs[0].per_scene_id)] = SegmentInfo("wall", f"wall:{k}", "wall", "")
         for f, room in zip(self.floors, self.spec.layout.rooms):
             table[int(f._objs[0].per_scene_id)] = SegmentInfo("floor", f"floor:{room.id}", "floor", room.id)
-        _ = rooms
         return table
 
     def surface_link_pose(self, receptacle_id: str, surface_id: str) -> np.ndarray:

@@ -136,7 +136,6 @@ def test_doors_open_outward_and_drawers_slide_out(env, spec):
     u = env.unwrapped
     for rec in [r for r in spec.receptacles if r.articulated]:
         art = u.scene_builder.receptacles[rec.id]
-        before = {j.link: art.links_map[j.link].pose.p[0].numpy().copy() for j in rec.joints}
         u.set_receptacle_open(rec.id, 1.0)
         for _ in range(40):
             env.step(np.zeros(3, dtype=np.float32))
@@ -149,7 +148,6 @@ def test_doors_open_outward_and_drawers_slide_out(env, spec):
             world = (T @ local)[:2]
             _, ly = rec.pose.inverse_transform(*world)
             assert ly < part.center[1] - 0.05, f"{rec.id}:{j.name} did not move out of the front"
-            _ = before
         u.set_receptacle_open(rec.id, 0.0)
 
 
@@ -191,7 +189,6 @@ def test_magic_grasp_carries_and_places(env, spec):
     u = env.unwrapped
     obj = spec.objects[0]
     u.attach(obj.id)
-    target = np.array([spec.agent_start.x + 0.5, spec.agent_start.y, 1.0])
     for _ in range(10):
         env.step(np.zeros(3, dtype=np.float32))
     hold = u.agent.hold_link.pose.p[0].numpy()
@@ -201,7 +198,6 @@ def test_magic_grasp_carries_and_places(env, spec):
     for _ in range(20):
         env.step(np.zeros(3, dtype=np.float32))
     assert np.linalg.norm(u.object_positions()[obj.id] - np.array(g)) < 0.03
-    _ = target
 
 
 def test_bad_episode_json_names_file_and_field(tmp_path, spec):
