@@ -45,11 +45,13 @@ def test_train_command_writes_a_loadable_checkpoint(amt_csv, tmp_path, capsys):
             str(amt_csv),
             "--out",
             str(tmp_path),
-            "--epochs",
+            "--train.epochs",
             "1",
-            "--max-train-objects",
+            "--train.max-train-objects",
             "4",
-            "--hidden",
+            "--model.filter-hidden",
+            "16",
+            "--model.ranking-hidden",
             "16",
         ]
     )
