@@ -26,7 +26,7 @@ from ..core.default_episode import collision_tags
 from ..core.episode import EpisodeSpec, EpisodeTags, ObjectSpec, Placement, Pose2D, ReceptacleSpec
 from ..core.layout import LayoutConfig, furnish, generate_layout
 from ..core.object_catalog import OBJECT_CATEGORIES, ObjectCategory
-from ..core.placement import SurfaceSlot, footprint_rect, surface_rect
+from ..core.placement import SurfaceOccupancy, SurfaceSlot, footprint_rect, surface_rect
 from ..core.visibility import (
     VisibilityConfig,
     _project,
@@ -39,7 +39,6 @@ from .splits import SplitConfig, get_split
 __all__ = ["GenerationError", "GeneratorConfig", "check_request", "episode_seed", "generate_episode"]
 
 GENERATOR_VERSION = "mopor-gen/1"
-Rect = tuple[float, float, float, float]
 
 
 class GenerationError(ValueError):
@@ -68,26 +67,6 @@ def episode_seed(split: str, seed: int, index: int, attempt: int = 0) -> int:
 
 def _rng(seed: int, tag: str) -> np.random.Generator:
     return np.random.default_rng(int.from_bytes(hashlib.sha256(f"{seed}|{tag}".encode()).digest()[:8], "little"))
-
-
-# --------------------------------------------------------------------------- occupancy
-class _Occupancy:
-    """Footprints per surface in one state."""
-
-    def __init__(self, gap: float):
-        self.gap = gap
-        self.rects: dict[tuple[str, str], dict[str, Rect]] = {}
-
-    def add(self, key, oid, rect):
-        self.rects.setdefault(key, {})[oid] = rect
-
-    def remove(self, key, oid):
-        self.rects.get(key, {}).pop(oid, None)
-
-    def hits(self, key, rect, ignore=()) -> list[str]:
-        g = self.gap
-        return [o for o, r in self.rects.get(key, {}).items() if o not in ignore and not (
-            rect[2] + g <= r[0] or r[2] + g <= rect[0] or rect[3] + g <= r[1] or r[3] + g <= rect[1])]
 
 
 def _fits(slot: SurfaceSlot, size, x, y) -> bool:
@@ -245,7 +224,6 @@ class _Attempt:
         if not available:
             raise GenerationError("no object category has a tidy place in this apartment")
         quota = {"visible": sp.n_visible, "po": sp.n_po, "fo": sp.n_fo}
-        unseen_kind = "fo" if sp.n_fo >= sp.n_po else "po"
         # swap pairs come first (objects 0 .. 2P-1); their locations' classes, visible first
         pair_kinds = []
         budget = dict(quota)
@@ -288,7 +266,7 @@ class _Attempt:
         idx = list(rng.permutation(range(2 * sp.n_swap_pairs, n)))
         rest = [int(i) for i in idx]
         blockers = rest[: sp.n_blocked]
-        goal_occ, cur_occ = _Occupancy(self.cfg.gap_m), _Occupancy(self.cfg.gap_m)
+        goal_occ, cur_occ = SurfaceOccupancy(self.cfg.gap_m), SurfaceOccupancy(self.cfg.gap_m)
         goals: dict[int, tuple[SurfaceSlot, Placement]] = {}
         current: dict[int, tuple[SurfaceSlot, Placement]] = {}
         want: dict[int, str] = {}

@@ -149,25 +149,25 @@ def default_episode(seed: int = 0, n_rooms: int = 4, n_objects: int = 12, n_misp
         if got is None:
             continue
         slot, pl = got
-        goal_occ.add(slot.key, footprint_rect(pl.position[0], pl.position[1], pl.yaw, size))
+        goal_occ.add(slot.key, len(goals), footprint_rect(pl.position[0], pl.position[1], pl.yaw, size))
         goals.append((cat, size, pl, slot))
     if len(goals) < n_objects:
         raise ValueError(f"only {len(goals)} of {n_objects} objects fit in the apartment (seed {seed})")
     # current state: everything at its goal, then move n_misplaced objects to misplaced places
     cur_occ = SurfaceOccupancy()
-    for cat, size, pl, slot in goals:
-        cur_occ.add(slot.key, footprint_rect(pl.position[0], pl.position[1], pl.yaw, size))
+    for k, (cat, size, pl, slot) in enumerate(goals):
+        cur_occ.add(slot.key, k, footprint_rect(pl.position[0], pl.position[1], pl.yaw, size))
     current = [pl for _, _, pl, _ in goals]
     moved = rng.choice(len(goals), size=min(n_misplaced, len(goals)), replace=False)
     for k in sorted(int(m) for m in moved):
         cat, size, pl, slot = goals[k]
-        cur_occ.remove(slot.key, footprint_rect(pl.position[0], pl.position[1], pl.yaw, size))
+        cur_occ.remove(slot.key, k)
         got = _place_from(cat.misplaced, size, receptacles, rooms, cur_occ, rng, exclude_receptacle=pl.receptacle_id)
         if got is None:
-            cur_occ.add(slot.key, footprint_rect(pl.position[0], pl.position[1], pl.yaw, size))
+            cur_occ.add(slot.key, k, footprint_rect(pl.position[0], pl.position[1], pl.yaw, size))
             continue
         nslot, npl = got
-        cur_occ.add(nslot.key, footprint_rect(npl.position[0], npl.position[1], npl.yaw, size))
+        cur_occ.add(nslot.key, k, footprint_rect(npl.position[0], npl.position[1], npl.yaw, size))
         current[k] = npl
     start = find_start_pose(layout.rooms, receptacles, rng)
     start_room = layout.room_at(start.x, start.y)

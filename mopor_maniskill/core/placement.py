@@ -52,23 +52,30 @@ def _overlaps(a: Rect, b: Rect, pad: float) -> bool:
 
 
 class SurfaceOccupancy:
-    """Footprints already placed per surface, to keep new objects apart."""
+    """Footprints already placed per surface, keyed by an owner id, to keep new objects apart.
+
+    Adding under an id that is already on the surface replaces that footprint.
+    """
 
     def __init__(self, gap_m: float = 0.03):
         self.gap_m = gap_m
-        self._rects: dict[tuple[str, str], list[Rect]] = {}
+        self._rects: dict[tuple[str, str], dict[object, Rect]] = {}
 
-    def add(self, key: tuple[str, str], rect: Rect) -> None:
-        self._rects.setdefault(key, []).append(rect)
+    def add(self, key: tuple[str, str], owner, rect: Rect) -> None:
+        self._rects.setdefault(key, {})[owner] = rect
 
-    def remove(self, key: tuple[str, str], rect: Rect) -> None:
-        self._rects[key].remove(rect)
+    def remove(self, key: tuple[str, str], owner) -> None:
+        self._rects.get(key, {}).pop(owner, None)
+
+    def hits(self, key: tuple[str, str], rect: Rect, ignore=()) -> list:
+        """Owners whose footprints on ``key`` come closer than the gap to ``rect``."""
+        return [o for o, r in self._rects.get(key, {}).items() if o not in ignore and _overlaps(rect, r, self.gap_m)]
 
     def free(self, key: tuple[str, str], rect: Rect) -> bool:
-        return not any(_overlaps(rect, r, self.gap_m) for r in self._rects.get(key, ()))
+        return not self.hits(key, rect)
 
     def rects(self, key: tuple[str, str]) -> list[Rect]:
-        return list(self._rects.get(key, ()))
+        return list(self._rects.get(key, {}).values())
 
 
 def sample_placement(slot: SurfaceSlot, size: tuple[float, float, float], occupancy: SurfaceOccupancy,
