@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One idempotent set-up step: system packages (Vulkan/Mesa >= 24.3, libusb, Sweet Home 3D
-# furniture), a virtual environment at .venv, the package in editable mode with its dev extra,
+# furniture), a virtual environment at .venv, the package in editable mode with its dev and ray extras,
 # and a render self-check. Safe to run again: each step is skipped when already satisfied.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -59,7 +59,7 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$HASH" ]; then
   .venv/bin/python -m pip install -q --upgrade pip
   # torch first and pinned: the local CPU wheel; unpinned torch pulls a multi-GB CUDA build.
   .venv/bin/python -m pip install -q torch==2.13.0
-  .venv/bin/python -m pip install -q -e ".[dev]"
+  .venv/bin/python -m pip install -q -e ".[dev,ray]"
   echo "$HASH" > "$STAMP"
 fi
 log "render self-check"

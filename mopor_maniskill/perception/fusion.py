@@ -101,6 +101,14 @@ class SceneMemory:
         self._points[key] = [pts[keep]]
         self._n_points[key] = len(keep)
 
+    def forget(self, kind: str, instance_id: str) -> None:
+        """Drop everything fused for one instance (e.g. an object the agent just moved: its old
+        points would otherwise be fused with the new ones into one box spanning both places)."""
+        key = (kind, instance_id)
+        for store in (self._labels, self._room, self._boxes, self._points, self._n_points, self._cache):
+            store.pop(key, None)
+        self._views.pop(key, None)
+
     def seen(self, kind: str) -> set[str]:
         return {k[1] for k in self._views if k[0] == kind}
 

@@ -18,9 +18,9 @@ from mopor_maniskill.core.world_model import SkillResult
 
 from . import motion
 from .primitives import SkillContext, _Tracker, close_receptacle, navigate, open_receptacle
-from .scene import open_stand_distance
+from .scene import open_stand_distance, stand_candidates
 
-__all__ = ["ExplorationReport", "explore"]
+__all__ = ["ExplorationReport", "explore", "look_at_receptacle"]
 
 
 @dataclass(frozen=True)
@@ -42,6 +42,27 @@ def _groups(rec) -> list[tuple[str, ...]]:
     doors = tuple(j.name for j in rec.joints if j.kind == "revolute")
     drawers = [(j.name,) for j in rec.joints if j.kind == "prismatic"]
     return ([doors] if doors else []) + drawers
+
+
+WIDE_M = 1.0
+"""Receptacles wider than this are also looked at from stands level with each half: from one
+end of a bathtub or a long counter a small object at the far end spans too few pixels."""
+
+
+def look_at_receptacle(ctx: SkillContext, rec, distances=(0.6, 0.35), sought=()) -> list[SkillResult]:
+    """Stand in front of an open-top receptacle at each distance and look; wide ones get a
+    near look at each half as well (the first reachable side, front first)."""
+    out = [navigate(ctx, rec.id, distance_m=d, sought=sought) for d in distances]
+    if rec.size[0] > WIDE_M:
+        w = rec.size[0]
+        for lx in (w / 4, -w / 4):
+            pt = rec.pose.transform(lx, 0.0)
+            for stand, face in stand_candidates(rec, pt, 0.45):
+                app = ctx.geodesics.approach(stand, max_snap_m=0.3)
+                if app.ok:
+                    out.append(navigate(ctx, app.xy, face=face, sought=sought))
+                    break
+    return out
 
 
 def explore(ctx: SkillContext, spin_headings: int = 8, open_containers: bool = True,
@@ -70,8 +91,7 @@ def explore(ctx: SkillContext, spin_headings: int = 8, open_containers: bool = T
         todo.remove(rec)
         if not rec.articulated:
             # a far and a near view: the near one looks over basin walls and into shelves
-            for dist in (0.6, close_view_m):
-                results.append(navigate(ctx, rec.id, distance_m=dist))
+            results.extend(look_at_receptacle(ctx, rec, (0.6, close_view_m)))
             continue
         nav = navigate(ctx, rec.id, distance_m=open_stand_distance(rec))
         results.append(nav)

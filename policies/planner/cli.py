@@ -8,6 +8,7 @@ USAGE = """usage: mopor planner <subcommand> [options]
 
 subcommands:
   train   collect ε-greedy data on random configurations and train the DSG-CQL Q-network
+          (--backend ray: generate the data on Ray workers; same data for the same seed)
   bench   benchmark planners (dsg-cql, hp, nearest, random, ...) against the oracle; write a CSV
 
 Run 'mopor planner <subcommand> --help' for its options."""

@@ -2,6 +2,12 @@
 then masked per-graph CQL (Double DQN + Polyak target) on the DSG Q-network.
 
 Reads top to bottom: Args, data collection, the update loop, evaluation, checkpoint.
+
+Data collection is a pure function of (args, episode numbers): behaviour episode ``e`` draws
+everything from its own generator ``episode_rng(seed, e)``, so any split of the episodes into
+chunks, run anywhere, merges (:func:`merge_transitions`, in episode order) into the same data
+set. ``--backend ray`` runs the chunks on Ray workers (:mod:`.distributed`, imported only
+then); the learner always runs here.
 """
 
 from __future__ import annotations
@@ -9,6 +15,7 @@ from __future__ import annotations
 import copy
 import json
 import time
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -71,6 +78,15 @@ class TrainArgs:
     """stop updating after this much wall time (data collection included)."""
     threads: int = 1
     """torch CPU threads."""
+    backend: str = "local"
+    """where behaviour episodes are generated: 'local' (this process) or 'ray' (Ray workers;
+    needs pip install -e '.[ray]'). The data are identical for the same seed."""
+    workers: int = 2
+    """Ray workers (CPUs) for a local Ray runtime (ignored with --ray-address)."""
+    ray_address: str | None = None
+    """an existing Ray cluster ('auto', 'ray://host:10001'); default: start a local one."""
+    chunk_episodes: int = 50
+    """behaviour episodes per generation task."""
 
 
 @dataclass
@@ -86,11 +102,18 @@ class Transitions:
     done: list[float] = field(default_factory=list)
 
 
-def collect(args: TrainArgs, rng: np.random.Generator, log) -> Transitions:
+def episode_rng(seed: int, episode: int) -> np.random.Generator:
+    """The generator of behaviour episode ``episode`` of a run seeded ``seed``."""
+    return np.random.default_rng([int(seed), int(episode)])
+
+
+def collect_chunk(args: TrainArgs, episodes: Sequence[int]) -> Transitions:
+    """Behaviour transitions of the given episode numbers (pure: depends on nothing else)."""
     data = Transitions()
     experts = [WindowHeldKarp(), NearestPlanner(), HeuristicPlanner(), RandomPlanner()]
     mix = np.array(args.behaviour_mix, dtype=np.float64)
-    for ep in range(args.episodes):
+    for ep in episodes:
+        rng = episode_rng(args.seed, ep)
         mdp = random_mdp(TRAIN, rng, int(rng.integers(args.min_objects, args.max_objects + 1)))
         inner = experts[int(rng.choice(len(experts), p=mix / mix.sum()))]
         policy = EpsilonGreedy(inner, float(rng.uniform(*args.epsilon)), rng)
@@ -115,9 +138,45 @@ def collect(args: TrainArgs, rng: np.random.Generator, log) -> Transitions:
                 data.states.append(g2)
                 data.next_state.append(len(data.states) - 1)
             g = g2
-        if (ep + 1) % 100 == 0:
-            log(f"collect episodes={ep + 1} transitions={len(data.action)}")
     return data
+
+
+def merge_transitions(chunks: Iterable[Transitions]) -> Transitions:
+    """Concatenate chunks (in the order given), re-basing their state indices."""
+    out = Transitions()
+    for c in chunks:
+        base = len(out.states)
+        out.states.extend(c.states)
+        out.state.extend(i + base for i in c.state)
+        out.next_state.extend(i + base if i >= 0 else -1 for i in c.next_state)
+        out.action.extend(c.action)
+        out.reward.extend(c.reward)
+        out.done.extend(c.done)
+    return out
+
+
+def episode_chunks(episodes: int, size: int) -> list[range]:
+    size = max(1, int(size))
+    return [range(a, min(a + size, episodes)) for a in range(0, episodes, size)]
+
+
+def collect(args: TrainArgs, log=print) -> Transitions:
+    """All ``args.episodes`` behaviour episodes, generated where ``args.backend`` says."""
+    chunks = episode_chunks(args.episodes, args.chunk_episodes)
+    if args.backend == "ray":
+        from .distributed import ray_collect  # Ray only when asked for (optional dependency)
+
+        parts = ray_collect(args, chunks, log)
+    elif args.backend == "local":
+        parts, n = [], 0
+        for c in chunks:
+            parts.append(collect_chunk(args, c))
+            n_prev, n = n, n + len(c)
+            if n // 100 > n_prev // 100 or n == args.episodes:
+                log(f"collect episodes={n} transitions={sum(len(p.action) for p in parts)}")
+    else:
+        raise ValueError(f"unknown backend {args.backend!r}: 'local' or 'ray'")
+    return merge_transitions(parts)
 
 
 def train(args: TrainArgs) -> dict:
@@ -133,7 +192,7 @@ def train(args: TrainArgs) -> dict:
         log_lines.append(line)
 
     # ---------------------------------------------------------------- data
-    data = collect(args, rng, log)
+    data = collect(args, log)
     s_idx = np.array(data.state)
     a_idx = np.array(data.action)
     r_all = torch.tensor(data.reward, dtype=torch.float32)

@@ -164,6 +164,12 @@ class ApartmentSceneBuilder:
         art = ab.build(name=f"rec:{rec.id}", fix_root_link=True)
         for j in model.joints:
             joint = art.joints_map[j.name]
+            # the builder ignores the joint friction given above: PhysX keeps its default
+            # coefficient (0.05), a Coulomb friction proportional to the joint's reaction load,
+            # which stalled the heavy cantilevered doors and loaded drawers 5-23% short of their
+            # drive targets (open and closed alike). Without it the drives reach their limits.
+            for pj in joint._objs:
+                pj.set_friction(0.0)
             # soft, well-damped drives: doors swing and drawers slide slowly enough that
             # contents ride along instead of sliding off
             if j.kind == "revolute":

@@ -1,0 +1,105 @@
+"""The evaluation driver: tasks → a backend → rows written as they finish → summaries.
+
+The driver is the only writer of ``episodes.csv``. Rows are flushed one by one, so a killed
+run loses only the episodes in flight; ``resume`` skips every (split, seed, index, method)
+already in the file. At the end (and by :func:`finalize` at any time) the oracle TTL column
+is filled and ``summary.csv``, ``summary.md``, ``ttl_vs_objects.png`` and ``run.json`` written.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .methods import get_method
+from .rows import EpisodeRow
+from .task import EvalConfig, EvalTask
+
+__all__ = ["EvalRun", "EvalRunError", "build_tasks", "finalize", "run_eval"]
+
+
+class EvalRunError(RuntimeError):
+    """A run that cannot start (e.g. an existing results file without ``resume``)."""
+
+
+@dataclass(frozen=True)
+class EvalRun:
+    """What to evaluate and where the results go."""
+
+    methods: tuple[str, ...]
+    splits: tuple[str, ...]
+    episodes: int
+    seed: int
+    out: Path
+    config: EvalConfig = field(default_factory=EvalConfig)
+    workers: int = 1
+    backend: str = "local"
+    address: str | None = None
+    resume: bool = False
+    shard: tuple[int, int] = (0, 1)
+    max_retries: int = 1
+    progress: bool = True
+
+
+def build_tasks(run: EvalRun, git_sha: str = "") -> list[EvalTask]:
+    """Every (split, episode index, method) of the run, in that order, then this shard's part."""
+    from .shards import shard_items
+
+    for m in run.methods:
+        get_method(m)  # unknown names fail before any work starts
+    if run.episodes < 1:
+        raise EvalRunError(f"episodes must be >= 1, got {run.episodes}")
+    from mopor_maniskill.benchmark.splits import get_split
+
+    for s in run.splits:
+        get_split(s)
+    tasks = [EvalTask(s, run.seed, i, m, run.config, git_sha=git_sha)
+             for s in run.splits for i in range(run.episodes) for m in run.methods]
+    return shard_items(tasks, *run.shard)
+
+
+def finalize(out: Path, methods: Sequence[str] | None = None, run_config: dict | None = None,
+             argv: Sequence[str] | None = None, started=None) -> list[EpisodeRow]:
+    """Fill the oracle TTL column and write the summaries of ``out/episodes.csv``."""
+    from .results import fill_oracle_ttl, read_rows, rewrite
+    from .summary import plot_ttl_vs_objects, write_run_json, write_summary_csv, write_summary_md
+
+    csv = out / "episodes.csv"
+    rows = fill_oracle_ttl(read_rows(csv)) if csv.exists() else []
+    if rows:
+        rewrite(csv, rows)
+        write_summary_csv(rows, out / "summary.csv", methods)
+        write_summary_md(rows, out / "summary.md", methods)
+        plot_ttl_vs_objects(rows, out / "ttl_vs_objects.png", methods)
+    write_run_json(out / "run.json", run_config or {}, argv, started=started)
+    return rows
+
+
+def run_eval(run: EvalRun, argv: Sequence[str] | None = None, fn=None) -> list[EpisodeRow]:
+    """Run the evaluation; returns every row of ``out/episodes.csv`` afterwards."""
+    from .backends import run_tasks
+    from .results import ResultsWriter, finished_keys
+    from .summary import git_sha, now, write_run_json
+    from .task import config_hash, run_task
+
+    out = Path(run.out)
+    out.mkdir(parents=True, exist_ok=True)
+    csv = out / "episodes.csv"
+    if csv.exists() and not run.resume:
+        raise EvalRunError(f"{csv} already exists: pass --resume to continue that run, or choose another --out")
+    sha = git_sha()
+    config = run.config
+    tasks = build_tasks(run, sha)
+    done = finished_keys(csv) if csv.exists() else set()
+    todo = [t for t in tasks if t.key not in done]
+    started = now()
+    run_config = dict(methods=list(run.methods), splits=list(run.splits), episodes=run.episodes, seed=run.seed,
+                      workers=run.workers, backend=run.backend, shard=f"{run.shard[0]}/{run.shard[1]}",
+                      eval_config=config.to_dict(), config_hash=config_hash(config), git_sha=sha,
+                      n_tasks=len(tasks), n_skipped_resume=len(tasks) - len(todo))
+    write_run_json(out / "run.json", run_config, argv, started=started, ended=False)
+    with ResultsWriter(csv) as writer:
+        run_tasks(todo, backend=run.backend, workers=run.workers, on_row=writer.write,
+                  fn=fn or run_task, address=run.address, max_retries=run.max_retries, progress=run.progress)
+    return finalize(out, run.methods, run_config, argv, started)

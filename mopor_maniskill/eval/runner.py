@@ -1,0 +1,724 @@
+"""Algorithm 1 of the paper in ManiSkill: the one place that wires env, perception, policies and skills.
+
+One episode, for one :class:`~mopor_maniskill.eval.methods.Method`:
+
+1. **Goal state.** ``reset(phase="goal")``; the agent explores (every room, every receptacle,
+   opening what opens: :func:`mopor_maniskill.skills.explore.explore`) and perception fuses
+   the views into ``O`` (objects: label, centroid, box) and ``R`` (room|receptacle labels).
+2. **Current state.** ``reset(phase="current")``; one egocentric view gives ``O^V``; every
+   other object of ``O`` is unseen (``O^~V``).
+3. **Loop** (:meth:`EpisodeRunner.decide` then :meth:`EpisodeRunner.execute`):
+   candidate receptacles for each unseen object (UODM ranking, or random, or coverage
+   viewpoints) → collision resolution with CEM buffers on ``M^R``
+   (:func:`mopor_maniskill.policies.collision.resolve_collisions`) → the planner (DSG-CQL,
+   greedy, or the full-knowledge oracle) picks one object → the skills pick-place it (to its
+   goal or its buffer), or search for it (go to the receptacle, open it if articulated, look;
+   pick-place if found, else drop that receptacle from its candidates). Objects seen on the
+   way are discovered. Stops when every known object is done, or at the step limit (a failure).
+
+What the planner sees comes from perception only (``gt``: simulator poses of what the camera
+sees; ``rgbd``: boxes from depth). The skills localise the object they are told to pick
+themselves (the named object's pose: the usual oracle-skill abstraction of task-planning
+research); place targets are the perceived goal centroids (drawer goals are kept relative to
+the drawer, as the goal-state map stores them). TTL counts the rearrangement phase only.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import traceback
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from mopor_maniskill.core.boxes import Box3D
+from mopor_maniskill.core.collision import CollisionResolution, ObjectFootprint
+from mopor_maniskill.core.episode import EpisodeSpec
+from mopor_maniskill.core.navgrid import M2D, GeodesicDistance
+from mopor_maniskill.core.planning import (
+    Action,
+    PickPlace,
+    PlanningState,
+    Search,
+)
+from mopor_maniskill.core.receptacle_grid import ReceptacleGrid
+from mopor_maniskill.core.world_model import (
+    ObjectEntry,
+    WorldModel,
+    planning_state_from_world_model,
+)
+from mopor_maniskill.perception import PerceptionConfig
+from mopor_maniskill.perception.current import surfaces_of
+
+from .methods import Method, get_method
+from .task import EvalConfig
+
+__all__ = ["Decision", "EpisodeOutcome", "EpisodeRunner", "StepRecord", "run_episode"]
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One planning decision: what the planner saw and chose.
+
+    ``candidates``: unseen object id → ranked ``(receptacle id, score)`` (UODM scores; 0 for
+    random order). ``resolution``: collision resolution of the visible objects (swaps, blocked
+    goals, CEM buffers).
+    """
+
+    state: PlanningState
+    resolution: CollisionResolution | None
+    candidates: dict[str, tuple[tuple[str, float], ...]]
+    action: Action
+    planning_s: float
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One executed high-level step (a pick-place, a buffer move, a search or a coverage look)."""
+
+    index: int
+    kind: str
+    object_id: str
+    target: str
+    success: bool
+    reason: str
+    traversal_m: float
+    found: tuple[str, ...] = ()
+    searched_empty: tuple[str, ...] = ()
+    path: tuple[tuple[float, float], ...] = ()
+
+
+@dataclass
+class EpisodeOutcome:
+    """Everything a CSV row needs, plus the step trace."""
+
+    success: bool = False
+    num_misplaced: int = -1
+    n_steps: int = 0
+    n_search_attempts: int = 0
+    n_unseen_start: int = 0
+    n_unseen_found: int = 0
+    traversal_m: float = 0.0
+    exploration_m: float = 0.0
+    perception_s: float = 0.0
+    planning_s: float = 0.0
+    skills_s: float = 0.0
+    wall_s: float = 0.0
+    error: str = ""
+    steps: list[StepRecord] = field(default_factory=list)
+
+
+# ------------------------------------------------------------------------ shared policies
+_UODM = None
+_PLANNERS: dict[str, object] = {}
+
+
+def _uodm():
+    global _UODM
+    if _UODM is None:
+        from mopor_maniskill.policies.uodm import UODM
+
+        _UODM = UODM.load()
+    return _UODM
+
+
+def _planner(name: str, spec: EpisodeSpec, metric):
+    from mopor_maniskill.policies.planner.registry import make_planner
+
+    if name == "oracle":
+        from mopor_maniskill.policies.planner.episode_mdp import mdp_from_episode
+
+        return make_planner("oracle", mdp=mdp_from_episode(spec, metric, seed=0))
+    if name not in _PLANNERS:  # stateless between episodes: load the network once per process
+        _PLANNERS[name] = make_planner(name)
+    return _PLANNERS[name]
+
+
+class EpisodeRunner:
+    """Runs one method on the episode loaded in ``env`` (a MoPOR-Rearrange-v1 env with
+    ``control_mode="pd_base_pos"`` and ``obs_mode="rgb+depth+segmentation"``).
+
+    Use :meth:`run`, or step through it: :meth:`explore_goal`, :meth:`observe_current`, then
+    ``while not runner.finished: runner.execute(runner.decide())``.
+    """
+
+    def __init__(self, env, method: Method | str, config: EvalConfig | None = None, *, seed: int = 0):
+        from mopor_maniskill.skills.primitives import Perceiver, SkillContext
+
+        self.env = env
+        self.u = env.unwrapped
+        self.spec: EpisodeSpec = self.u.episode_spec
+        self.method = get_method(method) if isinstance(method, str) else method
+        self.config = config or EvalConfig()
+        self.seed = int(seed)
+        self.rng = np.random.default_rng(self.seed)
+        self.grid = M2D.from_episode(self.spec)
+        self.metric = GeodesicDistance(self.grid)
+        noisy = self.method.perception == "rgbd"
+        self.perception_config = PerceptionConfig(
+            mode=self.method.perception, seed=self.seed,
+            miss_rate=self.config.miss_rate if noisy else 0.0,
+            confusion_rate=self.config.confusion_rate if noisy else 0.0)
+        self._Perceiver = Perceiver
+        self.goal_perceiver = Perceiver(self.perception_config, self.spec)
+        self.ctx = SkillContext(env, grid=self.grid, perceivers=[self.goal_perceiver], record_trajectory=True)
+        self._process = self.ctx.process
+        self.ctx.process = self._timed_process
+        self.outcome = EpisodeOutcome()
+        self.wm: WorldModel | None = None
+        self.current_perceiver = None
+        self._scores: dict[str, dict[str, float]] = {}
+        self._random_order: dict[str, list[str]] = {}
+        self._tried: dict[str, set[str]] = {}
+        self._searched: set[str] = set()
+        self._abandoned: set[str] = set()
+        self._viewpoints: list[tuple[float, float]] = []
+        self._next_view = 0
+        self._floor = None
+        self._in_buffer: set[str] = set()  # put in a buffer and not moved since: offer its goal next
+
+    # ------------------------------------------------------------------ timing
+    def _timed_process(self, obs):
+        t = time.perf_counter()
+        try:
+            return self._process(obs)
+        finally:
+            self.outcome.perception_s += time.perf_counter() - t
+
+    @property
+    def step_limit(self) -> int:
+        return int(self.config.max_steps_factor * len(self.spec.objects) + 10)
+
+    # ------------------------------------------------------------------ phase 1 and 2
+    def explore_goal(self):
+        """Algorithm 1 line 1: explore the goal state; returns the exploration report."""
+        from mopor_maniskill.skills.explore import explore
+
+        self.env.reset(options={"phase": "goal"})
+        self.ctx.last_obs = None
+        rep = explore(self.ctx)
+        self.outcome.exploration_m = rep.traversal_m
+        mem = self.goal_perceiver.memory
+        self.goal_objects = mem.objects()
+        self.receptacles = mem.receptacles()
+        return rep
+
+    def observe_current(self) -> WorldModel:
+        """Algorithm 1 line 2: the shuffled state from the agent's first view."""
+        from mopor_maniskill.skills.primitives import look
+
+        self.env.reset(options={"phase": "current"})
+        self.ctx.last_obs = None
+        self.ctx.trajectory.clear()
+        self.current_perceiver = self._Perceiver(self.perception_config, self.spec)
+        self.ctx.perceivers = [self.current_perceiver]
+        if hasattr(self.env, "active"):  # a FrameRecorder: film the rearrangement phase
+            self.env.active = True
+        look(self.ctx)
+        pose = self._pose()
+        wm = WorldModel.from_goal_state(pose, self.goal_objects, self.receptacles, occupancy=self.grid)
+        if self.method.search == "oracle":  # full knowledge: every object's true box
+            from mopor_maniskill.skills.scene import object_box
+
+            known = {o.object_id for o in self.goal_objects}
+            entries = [ObjectEntry(oid, wm.object(oid).label, b.center, b)
+                       for oid in known for b in [object_box(self.env, oid)]]
+            wm = wm.with_observations(entries, pose)
+        else:
+            wm = self._observe(wm)
+        self.wm = wm
+        self.outcome.n_unseen_start = len(wm.unseen)
+        self._unseen_start = {o.object_id for o in wm.unseen}
+        if self.method.search == "uodm" and wm.unseen:
+            self._score_receptacles()
+        if self.method.search == "coverage":
+            self._viewpoints = self._coverage_viewpoints()
+        return wm
+
+    def _pose(self) -> tuple[float, float, float]:
+        from mopor_maniskill.skills.motion import base_pose
+
+        p = base_pose(self.env)
+        return (float(p[0]), float(p[1]), float(p[2]))
+
+    def _observe(self, wm: WorldModel) -> WorldModel:
+        """Fold the current-phase memory into the world model (discoveries included)."""
+        known = {o.object_id for o in wm.objects}
+        entries = [e for e in self.current_perceiver.memory.objects() if e.object_id in known]
+        return wm.with_observations(entries, self._pose())
+
+    # ------------------------------------------------------------------ candidates
+    def _score_receptacles(self) -> None:
+        from mopor_maniskill.policies.uodm import ReceptacleCandidate
+
+        t = time.perf_counter()
+        labels = sorted({self.wm.object(oid).label for oid in self._unseen_start})
+        cands = [ReceptacleCandidate(r.room, r.category, r.receptacle_id) for r in self.receptacles]
+        if cands:
+            for label, ranked in zip(labels, _uodm().rank_receptacles_batch(labels, cands)):
+                self._scores[label] = dict(ranked)
+        self.outcome.planning_s += time.perf_counter() - t
+
+    def _candidates(self, oid: str) -> tuple[tuple[str, float], ...]:
+        """Ranked receptacles still worth searching for ``oid``."""
+        left = [r.receptacle_id for r in self.receptacles
+                if r.receptacle_id not in self._searched and r.receptacle_id not in self._tried.get(oid, set())]
+        if not left:  # every receptacle tried once: a second pass over all but the explicit tries
+            self._searched.clear()
+            left = [r.receptacle_id for r in self.receptacles if r.receptacle_id not in self._tried.get(oid, set())]
+        if self.method.search == "uodm":
+            sc = self._scores.get(self.wm.object(oid).label, {})
+            return tuple(sorted(((r, sc.get(r, 0.0)) for r in left), key=lambda t: -t[1]))
+        order = self._random_order.setdefault(oid, list(self.rng.permutation([r.receptacle_id for r in self.receptacles])))
+        return tuple((r, 0.0) for r in order if r in left)
+
+    def _coverage_viewpoints(self) -> list[tuple[float, float]]:
+        """Room centres, then a point in front of every receptacle (never opened), reachable only."""
+        from mopor_maniskill.skills.scene import stand_candidates
+
+        pts = [r.center for r in self.spec.layout.rooms]
+        for rec in self.spec.receptacles:
+            pts.append(stand_candidates(rec, None, 0.8)[0][0])
+        out = []
+        for p in pts:
+            app = self.ctx.geodesics.approach(p, max_snap_m=0.6)
+            if app.ok and all(math.dist(app.xy, q) > 0.75 for q in out):
+                out.append((float(app.xy[0]), float(app.xy[1])))
+        return out
+
+    def _view_anchor(self, k: int) -> str:
+        xy = self._viewpoints[k]
+        return min(self.receptacles, key=lambda r: math.dist(xy, r.centroid[:2])).receptacle_id
+
+    # ------------------------------------------------------------------ decide
+    @property
+    def finished(self) -> bool:
+        """Every object done or given up, or the step limit reached."""
+        if self.wm is None:
+            return False
+        if self.outcome.n_steps >= self.step_limit:
+            return True
+        if self.method.search == "coverage" and self._next_view >= len(self._viewpoints):
+            if all(o.status == "unseen" or o.object_id in self._abandoned
+                   for o in self.wm.objects if o.status != "done"):
+                return True  # nothing left to look at and nothing visible to move
+        return all(o.status == "done" or o.object_id in self._abandoned for o in self.wm.objects)
+
+    def _footprints(self) -> list[ObjectFootprint]:
+        from mopor_maniskill.skills.scene import support_of
+
+        out = []
+        for o in self.wm.objects:
+            if o.current is None or o.object_id in self._abandoned:
+                continue
+            g = self.spec.object(o.object_id).goal
+            if o.status == "done":
+                cur = (g.receptacle_id, g.surface_id)
+            else:
+                cur = support_of(self.env, o.object_id, position=o.current.centroid, z_tol_m=0.08) or ("floor", None)
+            out.append(ObjectFootprint(o.object_id, o.current.box, o.goal.box, cur[0], g.receptacle_id,
+                                       cur[1], g.surface_id))
+        return out
+
+    def _reachable(self, centres: np.ndarray) -> np.ndarray:
+        from scipy.spatial import cKDTree
+
+        from mopor_maniskill.skills.scene import REACH_M
+
+        if self._floor is None:
+            geo = self.ctx.geodesics
+            rows, cols = np.nonzero(geo.labels == geo.main_component)
+            self._floor = cKDTree(self.grid.cell_to_world(np.stack([rows, cols], axis=1)))
+        d, _ = self._floor.query(np.asarray(centres, dtype=float).reshape(-1, 3)[:, :2])
+        return d <= REACH_M - 0.3
+
+    def _resolve(self) -> CollisionResolution | None:
+        from mopor_maniskill.policies.collision import resolve_collisions
+
+        fps = self._footprints()
+        if not fps:
+            return None
+        grid = ReceptacleGrid.from_surfaces(surfaces_of(self.spec))
+        keep = [o.goal.box for o in self.wm.objects if o.current is None]
+        return resolve_collisions(fps, grid, reachable=self._reachable, keep_clear=keep, seed=self.seed)
+
+    def decide(self) -> Decision:
+        """Algorithm 1 lines 4-14: candidates, collision resolution, DSG, the planner's choice."""
+        t = time.perf_counter()
+        wm = self.wm
+        cands: dict[str, tuple[tuple[str, float], ...]] = {}
+        rec_pos = {r.receptacle_id: (r.centroid[0], r.centroid[1]) for r in self.receptacles}
+        for o in wm.unseen:
+            if o.object_id in self._abandoned:
+                continue
+            if self.method.search == "coverage":
+                if self._next_view >= len(self._viewpoints):
+                    self._abandoned.add(o.object_id)
+                    continue
+                # the world model only knows receptacles: the next viewpoint stands in as the
+                # receptacle nearest to it, placed at the viewpoint (execute() goes there and looks)
+                cands[o.object_id] = ((self._view_anchor(self._next_view), 0.0),)
+            else:
+                c = self._candidates(o.object_id)
+                if not c:
+                    self._abandoned.add(o.object_id)
+                    continue
+                cands[o.object_id] = c
+        if self.method.search == "coverage" and self._next_view < len(self._viewpoints):
+            rec_pos[self._view_anchor(self._next_view)] = self._viewpoints[self._next_view]
+        wm = wm.with_candidates({oid: tuple(r for r, _ in c) for oid, c in cands.items()})
+        res = self._resolve()
+        buffers = {}
+        if res is not None:
+            buffers = {r.object_id: (r.resolved_goal.position[0], r.resolved_goal.position[1])
+                       for r in res if r.is_buffer and r.object_id not in self._in_buffer}
+        keep = wm.objects
+        if self._abandoned:
+            keep = tuple(o for o in wm.objects if o.object_id not in self._abandoned)
+        state = planning_state_from_world_model(replace(wm, objects=keep), buffers, rec_pos)
+        state = replace(state, metric=self.metric)
+        planner = self._planner_for_episode()
+        action = planner.act(state)
+        dt = time.perf_counter() - t
+        self.outcome.planning_s += dt
+        self._last_resolution = res
+        return Decision(state, res, cands, action, dt)
+
+    def _planner_for_episode(self):
+        if not hasattr(self, "_planner"):
+            if self.method.planner == "oracle":
+                self._planner = _OracleQueue(_planner("oracle", self.spec, self.metric))
+            else:
+                self._planner = _planner(self.method.planner, self.spec, self.metric)
+            self._planner.reset(self.seed)
+        return self._planner
+
+    # ------------------------------------------------------------------ execute
+    def execute(self, decision: Decision) -> StepRecord:
+        """Run the chosen action with the skills and update the world model."""
+        t = time.perf_counter()
+        p0 = self.outcome.perception_s
+        a = decision.action
+        if isinstance(a, Search):
+            rec = self._search(a)
+        else:
+            rec = self._pick_place(a.object_id, a.target, decision.resolution)
+        self.outcome.steps.append(rec)
+        self.outcome.skills_s += time.perf_counter() - t - (self.outcome.perception_s - p0)
+        return rec
+
+    def _begin(self) -> int:
+        return len(self.ctx.trajectory)
+
+    def _path_since(self, k: int) -> tuple[tuple[float, float], ...]:
+        return tuple((round(x, 3), round(y, 3)) for x, y, _ in self.ctx.trajectory[k:])
+
+    def _place_target(self, oid: str) -> tuple[tuple[str, str], np.ndarray, float]:
+        """Where to put ``oid`` at its goal: the perceived goal centroid, resting on its goal surface."""
+        o = self.spec.object(oid)
+        rec = self.spec.receptacle(o.goal.receptacle_id)
+        surf = rec.surface(o.goal.surface_id)
+        dst = (o.goal.receptacle_id, o.goal.surface_id)
+        if rec.articulated and surf.link != "body":  # drawer: the goal rides with the drawer
+            return dst, self.u.goal_positions_now()[oid], o.goal.yaw
+        c = self.wm.object(oid).goal.centroid
+        z = surf.z + o.size[2] / 2
+        return dst, np.array([c[0], c[1], z]), o.goal.yaw
+
+    def _pick_place(self, oid: str, target: str, res: CollisionResolution | None, kind: str = "pick-place") -> StepRecord:
+        from mopor_maniskill.skills.tidy import _carry, _Failed, _Run, find_buffer
+
+        k0 = self._begin()
+        index = self.outcome.n_steps
+        self.outcome.n_steps += 1
+        run = _Run(self.ctx)
+        reason = ""
+        if target == "buffer":
+            rg = None
+            if res is not None:
+                try:
+                    rg = res[oid].resolved_goal if res[oid].is_buffer else None
+                except KeyError:
+                    rg = None
+            if rg is not None:
+                dst, xyz, yaw = (rg.receptacle_id, rg.surface_id), np.asarray(rg.position, float), rg.yaw
+            else:
+                fb = find_buffer(self.ctx, oid, self.wm.object(oid).goal.centroid[:2])
+                if fb is None:
+                    reason = f"no buffer for {oid}"
+                else:
+                    dst, xyz, yaw = (fb[0], fb[1]), np.asarray(fb[2], float), 0.0
+            goal_fn = (lambda: xyz) if not reason else None
+        else:
+            dst, xyz, yaw = self._place_target(oid)
+            drawer = self.spec.receptacle(dst[0]).articulated and \
+                self.spec.receptacle(dst[0]).surface(dst[1]).link != "body"
+            goal_fn = (lambda: self.u.goal_positions_now()[oid]) if drawer else (lambda: xyz)
+        if not reason:
+            try:
+                _carry(run, oid, dst, goal_fn, yaw)
+            except _Failed as exc:
+                reason = str(exc)
+        travelled = float(sum(r.traversal_m for r in run.results))
+        self.outcome.traversal_m += travelled
+        if target == "buffer" and not reason:
+            self._in_buffer.add(oid)
+        else:
+            self._in_buffer.discard(oid)
+        found = self._after_move(oid, ok=not reason, placed_at=None if reason else np.asarray(goal_fn(), float),
+                                 at_goal=target == "goal")
+        return StepRecord(index, kind if target == "goal" else "buffer", oid, target, not reason, reason,
+                          travelled, found, (), self._path_since(k0))
+
+    def _after_move(self, oid: str | None, ok: bool, placed_at=None, before: set[str] | None = None,
+                    at_goal: bool = False) -> tuple[str, ...]:
+        """Update the world model after a skill: the moved object where it was put (done when it
+        was put at its goal: the place skill checks it settled within 5 cm of the target),
+        discoveries (objects unseen in ``before``, default: unseen now, that are seen now)."""
+        from mopor_maniskill.skills.primitives import look
+
+        u = self.u
+        if u.held_object is not None:  # a failed carry: put it down where it is
+            p = u.object_positions()[u.held_object]
+            u.detach(tuple(float(v) for v in p), 0.0)
+            look(self.ctx)
+        mem = self.current_perceiver.memory
+        if before is None:
+            before = {o.object_id for o in self.wm.objects if o.status == "unseen"}
+        wm = self.wm
+        if oid is not None:
+            mem.forget("object", oid)
+            o = wm.object(oid)
+            if ok and placed_at is not None:
+                size = self.spec.object(oid).size
+                box = Box3D(tuple(float(v) for v in placed_at), tuple(size), 0.0)
+                entry = ObjectEntry(oid, o.label, box.center, box)
+                wm = replace(wm, objects=tuple(replace(x, current=entry, status="done" if at_goal else "visible")
+                                               if x.object_id == oid else x for x in wm.objects))
+            else:  # where it ended up is what the next views say
+                look(self.ctx)
+                wm = replace(wm, objects=tuple(replace(x, current=None, status="unseen") if x.object_id == oid else x
+                                               for x in wm.objects))
+        others = [e for e in mem.objects() if e.object_id != oid and e.object_id in {x.object_id for x in wm.objects}]
+        if oid is not None and not ok:
+            others = [e for e in mem.objects() if e.object_id in {x.object_id for x in wm.objects}]
+        wm = wm.with_observations(others, self._pose())
+        self.wm = wm
+        found = tuple(sorted(before - {o.object_id for o in wm.objects if o.status == "unseen"}))
+        found = tuple(f for f in found if f in self._unseen_start)
+        self.outcome.n_unseen_found = len(self._unseen_start - {o.object_id for o in wm.objects if o.status == "unseen"})
+        return found
+
+    def _search(self, a: Search) -> StepRecord:
+        from mopor_maniskill.skills.explore import _groups, look_at_receptacle
+        from mopor_maniskill.skills.primitives import (
+            _Tracker,
+            close_receptacle,
+            navigate,
+            open_receptacle,
+        )
+        from mopor_maniskill.skills.scene import open_stand_distance
+
+        k0 = self._begin()
+        index = self.outcome.n_steps
+        self.outcome.n_steps += 1
+        self.outcome.n_search_attempts += 1
+        sought = tuple(o.object_id for o in self.wm.unseen)
+        before = set(sought)
+        results = []
+        coverage = self.method.search == "coverage"
+        if coverage:  # go to the next viewpoint and look around
+            from mopor_maniskill.skills import motion
+
+            xy = self._viewpoints[self._next_view]
+            self._next_view += 1
+            results.append(navigate(self.ctx, xy, sought=sought))
+            t = _Tracker(self.ctx)
+            yaw0 = motion.base_pose(self.env)[2]
+            for k in range(8):
+                motion.turn_to(self.env, yaw0 + 2 * math.pi * k / 8, on_step=t.on_step)
+                t.view()
+            target = f"viewpoint {xy[0]:.2f},{xy[1]:.2f}"
+        else:
+            rid = a.receptacle_id
+            target = rid
+            self._tried.setdefault(a.object_id, set()).add(rid)
+            rec = self.spec.receptacle(rid)
+            if rec.articulated:
+                nav = navigate(self.ctx, rid, sought=sought, distance_m=open_stand_distance(rec))
+                results.append(nav)
+                if nav.success:
+                    for group in _groups(rec):
+                        results.append(open_receptacle(self.ctx, rid, joint=group, sought=sought))
+                        results.append(navigate(self.ctx, rid, distance_m=0.75, sought=sought))
+                        self.wm = self._observe(self.wm)
+                        hit = a.object_id in {o.object_id for o in self.wm.objects if o.status != "unseen"}
+                        results.append(navigate(self.ctx, rid, distance_m=open_stand_distance(rec), sought=sought))
+                        results.append(close_receptacle(self.ctx, rid, joint=group, sought=sought))
+                        if hit:
+                            break
+            else:
+                results.extend(look_at_receptacle(self.ctx, rec, sought=sought))
+        travelled = float(sum(r.traversal_m for r in results))
+        self.outcome.traversal_m += travelled
+        found = self._after_move(None, ok=True, before=before)
+        ok = all(r.success for r in results)
+        hit = a.object_id in found or self.wm.object(a.object_id).status != "unseen"
+        empty: tuple[str, ...] = ()
+        if not coverage and ok and not hit:
+            # looked at (and into) it without the sought object: no unseen object is there
+            if not any(self._inside(o, a.receptacle_id) for o in found):
+                self._searched.add(a.receptacle_id)
+                empty = (a.receptacle_id,)
+        tries = len(self._tried.get(a.object_id, ()))
+        if not hit and tries >= self.config.max_searches_per_object * 2:
+            self._abandoned.add(a.object_id)
+        reason = "" if ok else "; ".join(r.reason for r in results if not r.success)[:300]
+        return StepRecord(index, "search", a.object_id, target, ok, reason, travelled, found, empty,
+                          self._path_since(k0))
+
+    def _inside(self, oid: str, rid: str) -> bool:
+        from mopor_maniskill.skills.primitives import receptacle_contains
+
+        o = self.wm.object(oid)
+        return o.current is not None and receptacle_contains(self.spec.receptacle(rid), o.current.centroid)
+
+    # ------------------------------------------------------------------ whole episode
+    def run(self) -> EpisodeOutcome:
+        """Explore, observe, loop; the outcome carries the env's success verdict at the end."""
+        t0 = time.perf_counter()
+        p0, q0 = self.outcome.perception_s, self.outcome.planning_s
+        try:
+            self.explore_goal()
+            self.observe_current()
+            while not self.finished:
+                self.execute(self.decide())
+            if self.outcome.n_steps >= self.step_limit and not self._all_done():
+                self.outcome.error = f"step limit {self.step_limit} reached"
+            elif self._abandoned:
+                self.outcome.error = f"gave up on {sorted(self._abandoned)}"
+        except Exception as exc:  # a crash is a recorded failure; the run goes on
+            self.outcome.error = f"{type(exc).__name__}: {exc} | {_where(exc)}"
+        info = self.u.evaluate()
+        self.outcome.success = bool(info["success"][0]) and not self.outcome.error.startswith(("step limit",))
+        self.outcome.num_misplaced = int(info["num_misplaced"][0])
+        if not self.outcome.success and not self.outcome.error:
+            self.outcome.error = f"{self.outcome.num_misplaced} objects not at their goal"
+        self.outcome.wall_s = time.perf_counter() - t0
+        # skills: everything that is neither perception nor planning (motion, joints, physics, rendering)
+        self.outcome.skills_s = self.outcome.wall_s - (self.outcome.perception_s - p0) - (self.outcome.planning_s - q0)
+        return self.outcome
+
+    def _all_done(self) -> bool:
+        return self.wm is not None and all(o.status == "done" for o in self.wm.objects)
+
+
+def _where(exc: BaseException) -> str:
+    tb = traceback.extract_tb(exc.__traceback__)
+    return " < ".join(f"{f.filename.rsplit('/', 1)[-1]}:{f.lineno}" for f in tb[-3:][::-1])
+
+
+class _OracleQueue:
+    """The oracle's optimal order; objects already done are skipped; anything left after the
+    queue (a failed skill) goes nearest-first."""
+
+    name = "oracle"
+
+    def __init__(self, oracle):
+        self.oracle = oracle
+
+    def reset(self, seed=None):
+        self.oracle.reset(seed)
+        from mopor_maniskill.policies.planner.baselines import NearestPlanner
+
+        self.fallback = NearestPlanner()
+
+    def act(self, state: PlanningState) -> Action:
+        while self.oracle._queue:
+            a = self.oracle._queue[0]
+            try:
+                o = state.object(a.object_id)
+            except KeyError:
+                self.oracle._queue.pop(0)
+                continue
+            if o.done:
+                self.oracle._queue.pop(0)
+                continue
+            if not o.actionable:
+                break
+            self.oracle._queue.pop(0)
+            if a.target == "buffer" and not o.buffer:
+                return PickPlace(a.object_id, "buffer")
+            return state.action_for(a.object_id)
+        return self.fallback.act(state)
+
+
+def run_episode(env, method: Method | str, config: EvalConfig | None = None, seed: int = 0) -> EpisodeOutcome:
+    """Run one method on the episode loaded in ``env``; see :class:`EpisodeRunner`."""
+    return EpisodeRunner(env, method, config, seed=seed).run()
+
+
+def make_env(spec: EpisodeSpec, config: EvalConfig, video: bool = False):
+    """The env the runner expects, for ``spec``; with ``video`` wrapped in a FrameRecorder."""
+    import gymnasium as gym
+
+    import mopor_maniskill  # noqa: F401  (registers the env)
+
+    kw = dict(render_mode="rgb_array", human_render_camera_configs=dict(width=320, height=320)) if video else {}
+    env = gym.make("MoPOR-Rearrange-v1", episode=spec.to_dict(), obs_mode="rgb+depth+segmentation",
+                   control_mode="pd_base_pos", camera_width=config.camera, camera_height=config.camera,
+                   asset_tier=config.asset_tier, **kw)
+    if video:
+        from .video import FrameRecorder
+
+        env = FrameRecorder(env)
+    return env
+
+
+def run_episode_task(task) -> EpisodeRow:  # noqa: F821  (imported lazily below)
+    """:func:`mopor_maniskill.eval.task.run_task`'s body: never raises for a failing episode."""
+    import torch
+
+    from mopor_maniskill.core.metrics import eod, srn, ttl
+
+    from .rows import EpisodeRow
+    from .task import config_hash
+
+    torch.set_num_threads(max(1, task.config.torch_threads))
+    t0 = time.perf_counter()
+    spec = None
+    out = EpisodeOutcome()
+    env = None
+    try:
+        if task.episode is not None:
+            spec = EpisodeSpec.from_dict(task.episode)
+        else:
+            from mopor_maniskill.benchmark.generator import generate_episode
+
+            spec = generate_episode(task.split, task.seed, task.index)
+        video = bool(task.config.video_dir)
+        env = make_env(spec, task.config, video)
+        env.reset()
+        out = EpisodeRunner(env, task.method, task.config, seed=task.seed * 1000 + task.index).run()
+        if video:
+            env.write(task.config.video_dir, f"{spec.episode_id}_{task.method}")
+    except Exception as exc:
+        out.error = f"{type(exc).__name__}: {exc} | {_where(exc)}"
+        out.success = False
+    finally:
+        if env is not None:
+            env.close()
+    tags = spec.tags if spec is not None else None
+    n = len(spec.objects) if spec is not None else 0
+    return EpisodeRow(
+        episode_id=spec.episode_id if spec is not None else "", split=task.split, method=task.method,
+        seed=int(task.seed), episode_index=int(task.index), n_objects=n,
+        n_visible=tags.n_visible if tags else 0, n_po=tags.n_po if tags else 0, n_fo=tags.n_fo if tags else 0,
+        n_swap_pairs=tags.n_swap_pairs if tags else 0, success=bool(out.success), n_steps=out.n_steps,
+        n_search_attempts=out.n_search_attempts, n_unseen_found=out.n_unseen_found,
+        srn=srn(out.success, n, out.n_steps), eod=eod(out.n_unseen_start, out.n_search_attempts),
+        ttl_m=ttl(out.success, out.traversal_m), traversal_m=out.traversal_m, oracle_ttl_m=math.nan,
+        exploration_m=out.exploration_m, perception_s=out.perception_s, planning_s=out.planning_s,
+        skills_s=out.skills_s, wall_s=time.perf_counter() - t0, error=out.error,
+        config_hash=config_hash(task.config), git_sha=task.git_sha)
