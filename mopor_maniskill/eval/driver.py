@@ -72,7 +72,8 @@ def finalize(out: Path, methods: Sequence[str] | None = None, run_config: dict |
         write_summary_csv(rows, out / "summary.csv", methods)
         write_summary_md(rows, out / "summary.md", methods)
         plot_ttl_vs_objects(rows, out / "ttl_vs_objects.png", methods)
-    write_run_json(out / "run.json", run_config or {}, argv, started=started)
+    if run_config is not None or not (out / "run.json").exists():  # `summarize` keeps the run's own
+        write_run_json(out / "run.json", run_config or {}, argv, started=started)
     return rows
 
 

@@ -36,12 +36,7 @@ from mopor_maniskill.core.boxes import Box3D
 from mopor_maniskill.core.collision import CollisionResolution, ObjectFootprint
 from mopor_maniskill.core.episode import EpisodeSpec
 from mopor_maniskill.core.navgrid import M2D, GeodesicDistance
-from mopor_maniskill.core.planning import (
-    Action,
-    PickPlace,
-    PlanningState,
-    Search,
-)
+from mopor_maniskill.core.planning import Action, PickPlace, PlanningState, PlanningStateError, Search
 from mopor_maniskill.core.receptacle_grid import ReceptacleGrid
 from mopor_maniskill.core.world_model import (
     ObjectEntry,
@@ -369,17 +364,32 @@ class EpisodeRunner:
             rec_pos[self._view_anchor(self._next_view)] = self._viewpoints[self._next_view]
         wm = wm.with_candidates({oid: tuple(r for r, _ in c) for oid, c in cands.items()})
         res = self._resolve()
-        buffers = {}
-        if res is not None:
-            buffers = {r.object_id: (r.resolved_goal.position[0], r.resolved_goal.position[1])
-                       for r in res if r.is_buffer and r.object_id not in self._in_buffer}
         keep = wm.objects
         if self._abandoned:
             keep = tuple(o for o in wm.objects if o.object_id not in self._abandoned)
-        state = planning_state_from_world_model(replace(wm, objects=keep), buffers, rec_pos)
-        state = replace(state, metric=self.metric)
-        planner = self._planner_for_episode()
-        action = planner.act(state)
+        keep_wm = replace(wm, objects=keep)
+
+        def state_with(skip: set[str]) -> PlanningState:
+            buffers = {} if res is None else {
+                r.object_id: (r.resolved_goal.position[0], r.resolved_goal.position[1])
+                for r in res if r.is_buffer and r.object_id not in skip}
+            return replace(planning_state_from_world_model(keep_wm, buffers, rec_pos), metric=self.metric)
+
+        state = state_with(self._in_buffer)
+        action = None
+        if not any(o.actionable for o in state.objects):
+            # everything left is blocked: let buffered objects move on to new buffers, and if
+            # that is not enough break the cycle by buffering the nearest blocked object
+            self._in_buffer.clear()
+            state = state_with(set())
+            if not any(o.actionable for o in state.objects):
+                blocked = [o for o in state.objects if o.blocked]
+                if not blocked:
+                    raise PlanningStateError("no valid action and no blocked object to move")
+                o = min(blocked, key=lambda o: math.dist(o.source_position, state.agent_position))
+                action = PickPlace(o.object_id, "buffer")
+        if action is None:
+            action = self._planner_for_episode().act(state)
         dt = time.perf_counter() - t
         self.outcome.planning_s += dt
         self._last_resolution = res

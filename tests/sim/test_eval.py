@@ -1,0 +1,113 @@
+"""Algorithm 1 end to end in the simulator, and `mopor eval`'s files, on a small split.
+
+One single-room-5 episode (5 objects, a swap pair, 2 partially observable): ``ours`` stepped
+decision by decision, then a two-method ``run_eval`` whose CSV and summaries are read back.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import pytest
+
+from mopor_maniskill.benchmark.generator import generate_episode
+from mopor_maniskill.core.planning import PickPlace, Search
+from mopor_maniskill.eval.driver import EvalRun, EvalRunError, run_eval
+from mopor_maniskill.eval.rows import COLUMNS
+from mopor_maniskill.eval.runner import EpisodeRunner, make_env
+from mopor_maniskill.eval.task import EvalConfig
+
+pytestmark = [pytest.mark.sim, pytest.mark.slow]
+
+SPLIT, SEED, INDEX = "single-room-5", 11, 0
+CONFIG = EvalConfig(camera=96)
+
+
+@pytest.fixture(scope="module")
+def stepped():
+    """``ours`` run one decision at a time; yields (runner, [(decision, step record), ...])."""
+    spec = generate_episode(SPLIT, SEED, INDEX)
+    env = make_env(spec, CONFIG)
+    env.reset()
+    runner = EpisodeRunner(env, "ours", CONFIG, seed=1)
+    runner.explore_goal()
+    runner.observe_current()
+    trace = []
+    while not runner.finished:
+        d = runner.decide()
+        trace.append((d, runner.execute(d)))
+    yield runner, spec, trace
+    env.close()
+
+
+def test_every_goal_object_is_found_in_the_goal_state(stepped):
+    runner, spec, _ = stepped
+    assert {o.object_id for o in runner.goal_objects} == {o.id for o in spec.objects}
+
+
+def test_planner_choices_are_valid_for_the_state_it_saw(stepped):
+    _, _, trace = stepped
+    for d, _ in trace:
+        a = d.action
+        o = d.state.object(a.object_id)
+        if isinstance(a, Search):
+            assert o.unseen and a.receptacle_id in o.candidate_receptacles
+        else:
+            assert isinstance(a, PickPlace) and o.actionable and not o.unseen
+            assert a.target in ("goal", "buffer")
+
+
+def test_unseen_objects_are_discovered_and_the_episode_succeeds(stepped):
+    runner, spec, trace = stepped
+    n_unseen = runner.outcome.n_unseen_start
+    assert n_unseen >= 1  # the split has partially observable objects
+    found = {f for _, s in trace for f in s.found}
+    assert found == runner._unseen_start
+    assert runner.u.evaluate()["success"].item()
+    assert not runner._abandoned
+    # every object was put at its goal by a pick-place step (buffers are detours, not ends)
+    placed = {s.object_id for _, s in trace if s.kind == "pick-place" and s.success}
+    assert placed == {o.id for o in spec.objects}
+
+
+def test_swap_goes_through_a_buffer(stepped):
+    _, spec, trace = stepped
+    assert spec.tags.n_swap_pairs >= 1
+    assert any(s.kind == "buffer" and s.success for _, s in trace)
+
+
+def test_traversal_is_the_sum_of_the_steps(stepped):
+    runner, _, trace = stepped
+    assert runner.outcome.traversal_m == pytest.approx(sum(s.traversal_m for _, s in trace))
+    assert all(s.traversal_m >= 0 for _, s in trace)
+
+
+def test_run_eval_writes_rows_summaries_and_refuses_to_overwrite(tmp_path):
+    out = tmp_path / "run"
+    run = EvalRun(("oracle", "ours-gt"), (SPLIT,), 1, SEED, out, CONFIG, workers=1, progress=False)
+    rows = run_eval(run)
+    assert len(rows) == 2
+    with open(out / "episodes.csv") as f:
+        reader = csv.DictReader(f)
+        assert tuple(reader.fieldnames) == tuple(COLUMNS)
+        got = {r["method"]: r for r in reader}
+    assert set(got) == {"oracle", "ours-gt"}
+    for r in got.values():
+        assert r["episode_id"] == f"{SPLIT}-s{SEED}-{INDEX:04d}"
+        assert r["error"] == "" and r["success"] in ("True", "true", "1")
+        # the oracle TTL column is the oracle row's TTL on the same episode
+        assert float(r["oracle_ttl_m"]) == pytest.approx(float(got["oracle"]["ttl_m"]))
+    assert not math.isnan(float(got["ours-gt"]["srn"]))
+    md = (out / "summary.md").read_text()
+    assert "SRN" in md and "EOD" in md and "TTL" in md and "ours-gt" in md
+    assert (out / "ttl_vs_objects.png").stat().st_size > 1000
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["config"]["methods"] == ["oracle", "ours-gt"] and meta["git_sha"] == rows[0].git_sha
+    with pytest.raises(EvalRunError, match="resume"):
+        run_eval(run)
+    # resume with nothing left to do keeps the rows
+    again = run_eval(EvalRun(run.methods, run.splits, 1, SEED, out, CONFIG, workers=1, resume=True,
+                             progress=False))
+    assert len(again) == 2
