@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.agent_model import CAMERA_FOV_RAD, camera_pose
+from ..core.agent_model import CAMERA_FOV_RAD, CAMERA_HEIGHT_M, camera_pose
 from ..core.default_episode import collision_tags
 from ..core.episode import EpisodeSpec, EpisodeTags, ObjectSpec, Placement, Pose2D, ReceptacleSpec
 from ..core.layout import LayoutConfig, furnish, generate_layout
@@ -38,7 +38,9 @@ from .splits import SplitConfig, get_split
 
 __all__ = ["GenerationError", "GeneratorConfig", "check_request", "episode_seed", "generate_episode"]
 
-GENERATOR_VERSION = "mopor-gen/1"
+GENERATOR_VERSION = "mopor-gen/2"
+EYE_LEVEL_MARGIN_M = 0.15
+"""Open surfaces higher than the camera minus this are never used for placements."""
 
 
 class GenerationError(ValueError):
@@ -96,7 +98,10 @@ class _Attempt:
         self.layout = generate_layout(self.layout_seed, lay_cfg)
         self.receptacles: tuple[ReceptacleSpec, ...] = furnish(self.layout, self.layout_seed, lay_cfg)
         self.room_type = {r.id: r.type for r in self.layout.rooms}
-        self.slots = [SurfaceSlot(r, s) for r in self.receptacles for s in r.surfaces]
+        # an open top at or above eye level (a fridge or wardrobe top) shows the camera only its
+        # front edge: an object there could never be seen, in the goal state or the current one
+        self.slots = [SurfaceSlot(r, s) for r in self.receptacles for s in r.surfaces
+                      if s.enclosed or s.z <= CAMERA_HEIGHT_M - EYE_LEVEL_MARGIN_M]
         self.vis_cfg = VisibilityConfig(width=split.visibility_px, height=split.visibility_px)
         self.static = scene_boxes(self._stub_spec(()))
 
@@ -560,6 +565,16 @@ def check_request(split: SplitConfig) -> None:
                                   f"(about {capacity}) of a {split.n_rooms}-room apartment")
 
 
+def _check_reachable(spec: EpisodeSpec) -> None:
+    """Every receptacle and every object position must be reachable from the agent start (the
+    placements are sampled on surfaces, the map is only known once they are)."""
+    from .validate import check_episode  # validate builds the nav map; it does not import us
+
+    bad = [p.what for p in check_episode(spec, "attempt") if "not reachable" in p.what or "free floor" in p.what]
+    if bad:
+        raise GenerationError(bad[0])
+
+
 def generate_episode(split: str | SplitConfig, seed: int, index: int,
                      cfg: GeneratorConfig = GeneratorConfig()) -> EpisodeSpec:
     """Episode ``index`` of ``split`` for base ``seed`` (deterministic)."""
@@ -572,6 +587,7 @@ def generate_episode(split: str | SplitConfig, seed: int, index: int,
         layout_seed = episode_seed(sp.name + "|layout", seed, index, attempt // cfg.attempts_per_layout)
         try:
             spec = _Attempt(sp, s, cfg, layout_seed=layout_seed, shared=shared).build()
+            _check_reachable(spec)
         except GenerationError as exc:
             errors.append(str(exc))
             continue

@@ -14,6 +14,7 @@ task list (merge the parts with ``mopor eval merge``); ``--backend ray`` runs on
 
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -67,7 +68,7 @@ class EvalArgs:
 class MergeArgs:
     """Join the episodes.csv of several runs (e.g. shards) and rewrite the summaries."""
 
-    inputs: tuple[Path, ...]
+    inputs: tyro.conf.Positional[tuple[Path, ...]]
     """Run folders (or episodes.csv files) to merge."""
     out: Path
     """Output folder."""
@@ -111,7 +112,7 @@ def _print_summary(rows, methods, summarize) -> None:
 
 def _short(v) -> str:
     if isinstance(v, float):
-        return "NC" if v != v else f"{v:.3f}"
+        return "NC" if math.isnan(v) else f"{v:.3f}"
     return str(v)
 
 

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from .agent_model import CAMERA_HEIGHT_M
 from .episode import EpisodeSpec, EpisodeTags, ObjectSpec, Placement, Pose2D, ReceptacleSpec
 from .layout import LayoutConfig, furnish, generate_layout
 from .object_catalog import OBJECT_CATEGORIES, ObjectCategory
@@ -34,6 +35,8 @@ def slots_for_place(place: str, receptacles: tuple[ReceptacleSpec, ...], rooms: 
     for r in receptacles:
         if r.category == cat and rooms[r.room] == room_type:
             for s in r.surfaces:
+                if not s.enclosed and s.z > CAMERA_HEIGHT_M - 0.15:
+                    continue  # an open top above eye level: nothing on it could be seen
                 if enclosed is None or s.enclosed == enclosed:
                     out.append(SurfaceSlot(r, s))
     return out

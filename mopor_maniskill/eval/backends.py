@@ -48,7 +48,7 @@ from multiprocessing.connection import wait as mp_wait
 from .rows import EpisodeRow
 from .task import EvalTask, config_hash, run_task
 
-__all__ = ["BACKENDS", "RAY_INSTALL_HINT", "RayMissingError", "failed_row", "run_tasks"]
+__all__ = ["BACKENDS", "RAY_INSTALL_HINT", "RayMissingError", "check_backend", "failed_row", "run_tasks"]
 
 BACKENDS = ("local", "ray")
 
@@ -146,6 +146,15 @@ def _progress_bar(total: int, backend: str, enabled: bool):
 
 
 # ------------------------------------------------------------------------------------ public
+
+
+def check_backend(backend: str) -> None:
+    """Fail now, before any work or output, on an unknown ``backend`` (``ValueError``) or on
+    ``"ray"`` without Ray installed (:class:`RayMissingError`, saying how to install it)."""
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+    if backend == "ray":
+        _import_ray()
 
 
 def run_tasks(tasks: Sequence[EvalTask], *, backend: str = "local", workers: int = 1,

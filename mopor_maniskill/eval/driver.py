@@ -79,11 +79,12 @@ def finalize(out: Path, methods: Sequence[str] | None = None, run_config: dict |
 
 def run_eval(run: EvalRun, argv: Sequence[str] | None = None, fn=None) -> list[EpisodeRow]:
     """Run the evaluation; returns every row of ``out/episodes.csv`` afterwards."""
-    from .backends import run_tasks
+    from .backends import check_backend, run_tasks
     from .results import ResultsWriter, finished_keys
     from .summary import git_sha, now, write_run_json
     from .task import config_hash, run_task
 
+    check_backend(run.backend)  # an unknown backend or a missing Ray: fail before writing anything
     out = Path(run.out)
     out.mkdir(parents=True, exist_ok=True)
     csv = out / "episodes.csv"
@@ -95,10 +96,11 @@ def run_eval(run: EvalRun, argv: Sequence[str] | None = None, fn=None) -> list[E
     done = finished_keys(csv) if csv.exists() else set()
     todo = [t for t in tasks if t.key not in done]
     started = now()
-    run_config = dict(methods=list(run.methods), splits=list(run.splits), episodes=run.episodes, seed=run.seed,
-                      workers=run.workers, backend=run.backend, shard=f"{run.shard[0]}/{run.shard[1]}",
-                      eval_config=config.to_dict(), config_hash=config_hash(config), git_sha=sha,
-                      n_tasks=len(tasks), n_skipped_resume=len(tasks) - len(todo))
+    run_config = {"methods": list(run.methods), "splits": list(run.splits), "episodes": run.episodes,
+                  "seed": run.seed, "workers": run.workers, "backend": run.backend,
+                  "shard": f"{run.shard[0]}/{run.shard[1]}", "eval_config": config.to_dict(),
+                  "config_hash": config_hash(config), "git_sha": sha, "n_tasks": len(tasks),
+                  "n_skipped_resume": len(tasks) - len(todo)}
     write_run_json(out / "run.json", run_config, argv, started=started, ended=False)
     with ResultsWriter(csv) as writer:
         run_tasks(todo, backend=run.backend, workers=run.workers, on_row=writer.write,

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 import json
+import sys
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -261,6 +262,14 @@ def main(argv: list[str]) -> int:
     import tyro
 
     args = tyro.cli(TrainArgs, args=argv, prog="mopor planner train")
+    if args.backend == "ray":
+        try:
+            import ray  # noqa: F401 - only to say how to install it before any work starts
+        except ImportError:
+            from .distributed import RAY_INSTALL_HINT
+
+            print(f"mopor planner train: {RAY_INSTALL_HINT}", file=sys.stderr)
+            return 2
     meta = train(args)
     print(json.dumps({k: v for k, v in meta.items() if k != "train_args"}))
     return 0

@@ -1,64 +1,33 @@
 """Backends of ``run_tasks``: local worker processes and a real (local) Ray runtime.
 
-The task functions are module-level (picklable by reference) stand-ins for ``run_task``: they
-build a row from the task alone, so every backend must deliver exactly the same rows.
+The task functions (``mopor_eval_fakes``, picklable by reference) are stand-ins for
+``run_task``: they build a row from the task alone, so every backend must deliver exactly the
+same rows, or die the ways a simulator worker can.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
-import os
-import signal
+import math
 import sys
-from pathlib import Path
 
 import pytest
+from mopor_eval_fakes import (
+    die_on_index,
+    die_once,
+    fake_row,
+    raise_error,
+    sigkill_once_on_index,
+    sigkill_self,
+    torch_threads_row,
+)
 
 from mopor_maniskill.eval.backends import RAY_INSTALL_HINT, RayMissingError, failed_row, run_tasks
 from mopor_maniskill.eval.rows import EpisodeRow
 from mopor_maniskill.eval.task import EvalConfig, EvalTask
 
 TASKS = [EvalTask("multi-10-po", 7, i, m, EvalConfig(camera=64)) for i in range(3) for m in ("oracle", "ours")]
-
-
-def fake_row(task: EvalTask) -> EpisodeRow:
-    """A deterministic 'successful' row computed from the task alone."""
-    base = failed_row(task, "")
-    return dataclasses.replace(base, success=True, error="", n_objects=10, n_steps=3 * task.index + 1,
-                               ttl_m=1.5 * task.index, wall_s=0.25)
-
-
-def torch_threads_row(task: EvalTask) -> EpisodeRow:
-    """Reports the worker's torch intra-op threads in ``n_steps``."""
-    import torch
-
-    return dataclasses.replace(fake_row(task), n_steps=torch.get_num_threads())
-
-
-def die_once(marker_dir: str, task: EvalTask) -> EpisodeRow:
-    """Dies (os._exit) the first time it sees a task, succeeds the second time."""
-    marker = Path(marker_dir) / f"{task.index}-{task.method}.started"
-    if not marker.exists():
-        marker.touch()
-        os._exit(1)
-    return fake_row(task)
-
-
-def die_on_index(index: int, task: EvalTask) -> EpisodeRow:
-    """Always dies on one episode index (exit code 3), fine on the others."""
-    if task.index == index:
-        os._exit(3)
-    return fake_row(task)
-
-
-def sigkill_self(task: EvalTask) -> EpisodeRow:
-    os.kill(os.getpid(), signal.SIGKILL)
-    return fake_row(task)
-
-
-def raise_error(task: EvalTask) -> EpisodeRow:
-    raise RuntimeError("boom in the task")
 
 
 def _collect(tasks, **kw) -> list[EpisodeRow]:
@@ -76,24 +45,8 @@ def _by_key(rows):
 
 
 def _same(a, b) -> bool:
-    return all(x == y or (isinstance(x, float) and x != x and y != y)
+    return all(x == y or (isinstance(x, float) and math.isnan(x) and math.isnan(y))
                for x, y in zip(dataclasses.astuple(a), dataclasses.astuple(b), strict=True))
-
-
-@pytest.fixture(autouse=True)
-def _no_simulator(monkeypatch):
-    """Worker processes inherit this: ``import mopor_maniskill`` then skips the simulator (fast)."""
-    monkeypatch.setenv("MOPOR_NO_SIM", "1")
-
-
-@pytest.fixture(scope="module")
-def ray_runtime():
-    ray = pytest.importorskip("ray")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("MOPOR_NO_SIM", "1")  # the Ray workers inherit the environment of ray.init
-        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    yield ray
-    ray.shutdown()
 
 
 # ------------------------------------------------------------------------------------ local
@@ -216,3 +169,37 @@ def test_ray_always_dying_task_becomes_failed_row(ray_runtime):
     assert all(r.success for k, r in rows.items() if k[2] != 1)
     rows = _collect(tasks[:1], backend="ray", workers=2, fn=raise_error)
     assert not rows[0].success and "RuntimeError: boom in the task" in rows[0].error
+
+
+BOTH = ["local", pytest.param("ray", marks=pytest.mark.ray)]
+
+
+def _runtime_for(backend, request) -> None:
+    if backend == "ray":
+        request.getfixturevalue("ray_runtime")
+
+
+@pytest.mark.parametrize("backend", BOTH)
+def test_worker_sigkilled_mid_run_is_retried_and_no_row_lost(backend, request, tmp_path):
+    """Episode 1's worker is SIGKILLed on its first attempt while the others run: every task
+    still gives exactly one row, the killed one from its retry, and the rows match fake_row."""
+    _runtime_for(backend, request)
+    fn = functools.partial(sigkill_once_on_index, 1, str(tmp_path))
+    rows = _by_key(_collect(TASKS, backend=backend, workers=2, fn=fn, max_retries=1))
+    expected = _by_key(fake_row(t) for t in TASKS)
+    assert rows.keys() == expected.keys() and all(_same(rows[k], expected[k]) for k in expected)
+    assert sorted(p.name for p in tmp_path.glob("*.started")) == [
+        "multi-10-po-1-oracle.started", "multi-10-po-1-ours.started"]  # killed once each, then passed
+
+
+@pytest.mark.parametrize("backend", BOTH)
+def test_worker_sigkilled_without_retries_is_a_failed_row(backend, request, tmp_path):
+    _runtime_for(backend, request)
+    fn = functools.partial(sigkill_once_on_index, 1, str(tmp_path))
+    rows = _by_key(_collect(TASKS, backend=backend, workers=2, fn=fn, max_retries=0))
+    assert len(rows) == len(TASKS)
+    bad = [r for r in rows.values() if r.episode_index == 1]
+    assert len(bad) == 2 and all(not r.success and "after 1 attempt" in r.error for r in bad)
+    died = "ray worker process died" if backend == "ray" else "worker process killed by SIGKILL"
+    assert all(died in r.error for r in bad), [r.error for r in bad]
+    assert all(_same(r, fake_row(t)) for t in TASKS if t.index != 1 for r in [rows[t.key]])

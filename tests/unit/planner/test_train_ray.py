@@ -74,3 +74,12 @@ def test_tiny_training_run(tmp_path):
     meta = train(TrainArgs(**{**SMALL.__dict__, "episodes": 3, "updates": 3, "batch_size": 4,
                               "eval_episodes": 1, "log_every": 1, "out": tmp_path / "q.pt"}))
     assert (tmp_path / "q.pt").is_file() and meta["updates_done"] == 3 and meta["transitions"] > 0
+
+
+def test_cli_without_ray_says_how_to_install(monkeypatch, tmp_path, capsys):
+    from mopor_maniskill.cli import main as mopor
+
+    monkeypatch.setitem(sys.modules, "ray", None)
+    rc = mopor(["planner", "train", "--backend", "ray", "--episodes", "2", "--out", str(tmp_path / "q.pt")])
+    assert rc == 2 and "pip install -e '.[ray]'" in capsys.readouterr().err
+    assert not (tmp_path / "q.pt").exists()
