@@ -22,7 +22,7 @@ from mopor_maniskill.eval.task import EvalConfig
 pytestmark = [pytest.mark.sim, pytest.mark.slow]
 
 SPLIT, SEED, INDEX = "single-room-5", 11, 0
-CONFIG = EvalConfig(camera=96)
+CONFIG = EvalConfig()  # 128 px: at 96 px a 6 cm cube on a far shelf is under the pixel threshold
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +101,7 @@ def test_run_eval_writes_rows_summaries_and_refuses_to_overwrite(tmp_path):
         assert float(r["oracle_ttl_m"]) == pytest.approx(float(got["oracle"]["ttl_m"]))
     assert not math.isnan(float(got["ours-gt"]["srn"]))
     md = (out / "summary.md").read_text()
-    assert "SRN" in md and "EOD" in md and "TTL" in md and "ours-gt" in md
+    assert "SRN" in md and "EOD" in md and "TTL" in md and "Ours-GT" in md
     assert (out / "ttl_vs_objects.png").stat().st_size > 1000
     meta = json.loads((out / "run.json").read_text())
     assert meta["config"]["methods"] == ["oracle", "ours-gt"] and meta["git_sha"] == rows[0].git_sha
