@@ -1,5 +1,5 @@
 # The two commands of the README:
-#   make demo   set up (if needed) and run the main job on the embedded default episode
+#   make demo   set up (if needed) and run the main job: `ours` on a generated multi-10 episode
 #   make test   set up (if needed) and run the whole test suite
 VENV := .venv
 PY := $(VENV)/bin/python

@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 # name -> (module path, one-line help). A new command is one line here.
 COMMANDS: dict[str, tuple[str, str]] = {
-    "demo": ("mopor_maniskill.commands.demo", "render the default apartment: top-down map, egocentric RGB-D, mp4"),
+    "demo": ("mopor_maniskill.commands.demo", "the main job: run ours on a multi-10 episode; CSV, Table-1 summary, path picture, mp4"),
     "generate": ("mopor_maniskill.commands.generate", "generate benchmark episodes of a split (EpisodeSpec JSON)"),
     "validate": ("mopor_maniskill.commands.validate", "re-check episode files: schema, tags, visibility, reachability, physics"),
     "selfcheck": ("mopor_maniskill.selfcheck", "check that SAPIEN can render on this machine (Vulkan / Mesa)"),

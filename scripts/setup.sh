@@ -62,6 +62,11 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$HASH" ]; then
   .venv/bin/python -m pip install -q -e ".[dev,ray]"
   echo "$HASH" > "$STAMP"
 fi
+KJSON=.venv/share/jupyter/kernels/python3/kernel.json
+if ! grep -q "$ROOT/.venv/bin/python" "$KJSON" 2>/dev/null; then
+  log "registering .venv/bin/python as the notebooks' 'python3' Jupyter kernel"
+  .venv/bin/python -m ipykernel install --sys-prefix >/dev/null
+fi
 log "render self-check"
 .venv/bin/python -m mopor_maniskill.selfcheck
 log "ok"

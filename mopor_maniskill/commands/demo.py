@@ -1,160 +1,182 @@
-"""``mopor demo``: render the default apartment and drive the agent through every room.
+"""``mopor demo``: the main job. Generate a benchmark episode, run a method on it, write everything.
 
-Writes to ``--out`` (default ``outputs/demo``): a labelled top-down map, the rendered top-down
-view, the first egocentric RGB / depth / segmentation images, an egocentric mp4 and a
-top-down mp4 (ManiSkill's RecordEpisode wrapper) of the agent touring the rooms.
+A multi-10 episode (10 objects in a 4-room apartment, 4 of them out of the first view, two swap
+pairs and a blocked goal) is generated, and ``ours`` (rgbd perception, UODM search, CEM buffers,
+DSG-CQL) runs Algorithm 1 on it in ManiSkill: explore the tidy goal state, look at the shuffled
+one, then plan and act until every object is back. Writes to ``--out`` (default
+``outputs/demo``):
+
+- ``episodes.csv`` (the columns of ``mopor eval``), ``summary.md`` / ``summary.csv`` (Table-1
+  layout), ``ttl_vs_objects.png``, ``run.json``: the evaluation files of a one-episode run;
+- ``agent_path.png``: the agent's path over the map, step by step, with every object's start and
+  goal; ``steps.csv``: what each high-level step did;
+- ``<episode>_<method>_ego.mp4``: the agent's egocentric view of the rearrangement (and with
+  ``--topdown-every N`` a top-down time-lapse ``..._topdown.mp4``);
+- ``topdown_map.png`` (labelled map, goal and current state), ``topdown_render.png`` /
+  ``topdown_render_end.png`` (the rendered apartment before and after), ``ego_rgb.png``,
+  ``ego_depth.png``, ``ego_segmentation.png`` (the first egocentric view), ``episode.json``
+  (the EpisodeSpec) and ``demo.json`` (what was written, the metrics, each step with its path,
+  the wall time).
 """
 
 from __future__ import annotations
 
+import csv
 import json
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 import tyro
 
+__all__ = ["DemoArgs", "main", "run_demo"]
+
+EVAL_FILES = ("episodes.csv", "summary.csv", "summary.md", "ttl_vs_objects.png", "run.json")
+
 
 @dataclass(frozen=True)
 class DemoArgs:
-    """Render the default MoPOR apartment and tour it."""
+    """Generate a benchmark episode, run a method on it and write the CSV, plots and mp4."""
 
     out: Path = Path("outputs/demo")
-    """Output folder."""
+    """Output folder (the demo's own files in it are replaced)."""
+    split: str = "multi-10-po"
+    """Benchmark split of the episode (see `mopor generate --help`)."""
     seed: int = 0
-    """Seed of the default episode (layout, furniture, objects)."""
-    n_rooms: int = 4
-    """Rooms in the apartment."""
-    n_objects: int = 12
-    """Objects in the episode."""
-    camera: int = 256
+    """Generator seed (the episode is index 0 of the split for this seed)."""
+    method: str = "ours"
+    """Method to run (see `mopor eval methods`)."""
+    camera: int = 128
     """Egocentric camera width and height in pixels."""
     asset_tier: str = "primitive"
     """'primitive' (procedural geometry) or 'real' (Sweet Home 3D + YCB meshes)."""
     video: bool = True
-    """Write the mp4s (the pictures are always written)."""
-    max_rooms_toured: int = 0
-    """Stop the tour after this many rooms (0 = all)."""
+    """Write the egocentric mp4 (and the rendered top-down pictures)."""
+    topdown_every: int = 0
+    """Also film a top-down time-lapse, one rendered frame every this many control steps (0: none)."""
 
 
-def tour_waypoints(spec, geodesics) -> list[np.ndarray]:
-    """Collision-free paths visiting a free point near every room's centre, start room first."""
-    from mopor_maniskill.core.default_episode import find_start_pose
-
-    rng = np.random.default_rng(spec.seed)
-    here = np.array([spec.agent_start.x, spec.agent_start.y])
-    start_room = spec.layout.room_at(*here)
-    rooms = sorted(spec.layout.rooms, key=lambda r: (r is not start_room, np.hypot(*(np.array(r.center) - here))))
-    paths = []
-    for room in rooms:
-        goal = np.array(room.center)
-        res = geodesics.path(here, goal)
-        if not res.reachable:  # the centre is inside furniture: pick a free spot in the room
-            p = find_start_pose([room], spec.receptacles, rng)
-            res = geodesics.path(here, np.array([p.x, p.y]))
-        if res.reachable:
-            paths.append(np.asarray(res.waypoints))
-            here = np.asarray(res.waypoints[-1])
-    return paths
+def _write_steps(steps, path: Path) -> str:
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["step", "kind", "object_id", "target", "success", "traversal_m", "found", "searched_empty",
+                    "reason"])
+        for s in steps:
+            w.writerow([s.index + 1, s.kind, s.object_id, s.target, s.success, round(s.traversal_m, 3),
+                        " ".join(s.found), " ".join(s.searched_empty), s.reason])
+    return str(path)
 
 
-def run_demo(args: DemoArgs) -> dict:
-    import gymnasium as gym
+def run_demo(args: DemoArgs, log=print) -> dict:
+    """Run the demo; returns the summary also written to ``demo.json``."""
     import imageio.v2 as imageio
+    import torch
 
-    import mopor_maniskill  # noqa: F401
-    from mopor_maniskill.core.default_episode import default_episode
-    from mopor_maniskill.core.navgrid import M2D, Geodesics
-    from mopor_maniskill.skills.motion import drive_along, turn_to
-    from mopor_maniskill.viz import save_topdown
+    from mopor_maniskill.benchmark.generator import generate_episode
+    from mopor_maniskill.eval.driver import finalize
+    from mopor_maniskill.eval.methods import get_method
+    from mopor_maniskill.eval.results import ResultsWriter
+    from mopor_maniskill.eval.runner import EpisodeRunner, episode_row, make_env
+    from mopor_maniskill.eval.summary import git_sha, now
+    from mopor_maniskill.eval.task import EvalConfig, EvalTask, config_hash
+    from mopor_maniskill.notebook_helpers import camera_images
+    from mopor_maniskill.viz import color_segmentation, colorize_depth, save_steps, save_topdown
 
-    t0 = time.time()
+    t0 = time.perf_counter()
+    started = now()
+    get_method(args.method)  # an unknown name fails before any work
+    config = EvalConfig(camera=args.camera, asset_tier=args.asset_tier)
+    # as in an eval worker: one torch thread (the per-step image conversions of a CPU simulator
+    # are many times slower with several threads on a busy machine)
+    torch.set_num_threads(max(1, config.torch_threads))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    spec = default_episode(args.seed, n_rooms=args.n_rooms, n_objects=args.n_objects)
+    for name in EVAL_FILES:  # a fresh one-episode run each time
+        (out / name).unlink(missing_ok=True)
+    written: dict[str, str] = {}
+
+    log(f"[demo] generating {args.split} episode 0 of seed {args.seed}")
+    spec = generate_episode(args.split, args.seed, 0)
     (out / "episode.json").write_text(spec.to_json())
-    written = {"episode": str(out / "episode.json")}
+    written["episode"] = str(out / "episode.json")
     written["topdown_map"] = save_topdown(spec, out / "topdown_map.png", phase="both")
 
-    env = gym.make("MoPOR-Rearrange-v1", episode=spec.to_dict(), obs_mode="rgb+depth+segmentation",
-                   render_mode="rgb_array", control_mode="pd_base_pos", camera_width=args.camera,
-                   camera_height=args.camera, asset_tier=args.asset_tier,
-                   human_render_camera_configs=dict(width=320, height=320))
-    if args.video:
-        from mani_skill.utils.wrappers import RecordEpisode
-        env = RecordEpisode(env, output_dir=str(out), save_trajectory=False, save_video=True,
-                            video_fps=20, max_steps_per_video=100_000)
-    obs, _ = env.reset(seed=args.seed)
-    cam = obs["sensor_data"]["head_camera"]
-    imageio.imwrite(out / "ego_rgb.png", cam["rgb"][0].cpu().numpy())
-    depth_m = cam["depth"][0, ..., 0].cpu().numpy().astype(np.float32) / 1000.0
-    imageio.imwrite(out / "ego_depth.png", _colorize(depth_m))
-    seg = cam["segmentation"][0, ..., 0].cpu().numpy()
-    imageio.imwrite(out / "ego_segmentation.png", _seg_colors(seg))
-    imageio.imwrite(out / "topdown_render.png", np.asarray(env.render()[0].cpu().numpy()))
-    written.update(ego_rgb=str(out / "ego_rgb.png"), ego_depth=str(out / "ego_depth.png"),
-                   ego_segmentation=str(out / "ego_segmentation.png"),
-                   topdown_render=str(out / "topdown_render.png"))
+    task = EvalTask(args.split, args.seed, 0, args.method, config, git_sha=git_sha())
+    env = make_env(spec, config, video=args.video)
+    try:
+        if args.video:
+            env.topdown_every = int(args.topdown_every)
+        obs, _ = env.reset(options={"phase": "current"})
+        imgs = camera_images(obs)
+        for key, img in (("ego_rgb", imgs["rgb"]), ("ego_depth", colorize_depth(imgs["depth_m"])),
+                         ("ego_segmentation", color_segmentation(imgs["segmentation"]))):
+            imageio.imwrite(out / f"{key}.png", img)
+            written[key] = str(out / f"{key}.png")
+        if env.unwrapped.render_mode == "rgb_array":
+            imageio.imwrite(out / "topdown_render.png", env.render()[0].cpu().numpy())
+            written["topdown_render"] = str(out / "topdown_render.png")
 
-    geo = Geodesics(M2D.from_episode(spec))
-    paths = tour_waypoints(spec, geo)
-    if args.max_rooms_toured:
-        paths = paths[: args.max_rooms_toured]
-    frames = []
+        log(f"[demo] running {args.method!r} on {spec.episode_id}: explore the goal state, then rearrange")
+        runner = EpisodeRunner(env, args.method, config, seed=task.seed * 1000 + task.index)
+        outcome = runner.run()
+        if env.unwrapped.render_mode == "rgb_array":
+            imageio.imwrite(out / "topdown_render_end.png", env.render()[0].cpu().numpy())
+            written["topdown_render_end"] = str(out / "topdown_render_end.png")
+        if args.video:
+            for p in env.write(out, f"{spec.episode_id}_{args.method}"):
+                written["ego_video" if p.name.endswith("_ego.mp4") else "topdown_video"] = str(p)
+    finally:
+        env.close()
 
-    def grab(o):
-        if len(frames) < 4000:
-            frames.append(o["sensor_data"]["head_camera"]["rgb"][0].cpu().numpy())
+    row = episode_row(task, spec, outcome, time.perf_counter() - t0)  # same row as `mopor eval`
+    with ResultsWriter(out / "episodes.csv") as w:
+        w.write(row)
+    run_config = {"methods": [args.method], "splits": [args.split], "episodes": 1, "seed": args.seed,
+                  "workers": 0, "backend": "demo", "eval_config": config.to_dict(),
+                  "config_hash": config_hash(config), "git_sha": task.git_sha, "n_tasks": 1}
+    finalize(out, (args.method,), run_config, argv=None, started=started)
+    for name in EVAL_FILES:
+        if (out / name).exists():
+            written[name.replace(".", "_")] = str(out / name)
+    written["agent_path"] = save_steps(spec, outcome.steps, out / "agent_path.png",
+                                       title=f"{spec.episode_id}: {args.method}, {outcome.n_steps} steps, "
+                                             f"{outcome.traversal_m:.1f} m, success={outcome.success}")
+    written["steps"] = _write_steps(outcome.steps, out / "steps.csv")
 
-    travelled = 0.0
-    steps = 0
-    for path in paths:
-        res = drive_along(env, path[1:], on_step=grab)
-        travelled += res.traversal_m
-        steps += res.steps
-        r = turn_to(env, res.final_pose[2] + np.pi, on_step=grab)  # look around the room
-        steps += r.steps
-    planned = float(sum(np.linalg.norm(np.diff(p, axis=0), axis=1).sum() for p in paths))
-    save_topdown(spec, out / "tour_path.png", phase="current", paths=paths, title="tour path")
-    written["tour_path"] = str(out / "tour_path.png")
-    env.close()
-    if args.video and frames:
-        imageio.mimwrite(out / "ego_tour.mp4", frames, fps=20, macro_block_size=1)
-        written["ego_video"] = str(out / "ego_tour.mp4")
-        mp4s = sorted(p for p in out.glob("*.mp4") if p.name != "ego_tour.mp4")
-        if mp4s:
-            top = out / "topdown_tour.mp4"
-            mp4s[-1].replace(top)
-            written["topdown_video"] = str(top)
-    summary = dict(episode_id=spec.episode_id, rooms=len(spec.layout.rooms), receptacles=len(spec.receptacles),
-                   articulated=sum(r.articulated for r in spec.receptacles), objects=len(spec.objects),
-                   rooms_toured=len(paths), planned_path_m=round(planned, 3), travelled_m=round(travelled, 3),
-                   control_steps=steps, wall_s=round(time.time() - t0, 1), files=written)
+    summary = {
+        "episode_id": spec.episode_id, "split": args.split, "method": args.method,
+        "rooms": len(spec.layout.rooms), "receptacles": len(spec.receptacles),
+        "articulated": sum(r.articulated for r in spec.receptacles), "objects": len(spec.objects),
+        "tags": {k: int(v) for k, v in asdict(spec.tags).items()},
+        "success": bool(outcome.success), "num_misplaced": int(outcome.num_misplaced),
+        "n_steps": outcome.n_steps, "n_search_attempts": outcome.n_search_attempts,
+        "srn": _num(row.srn), "eod": _num(row.eod), "ttl_m": _num(row.ttl_m),
+        "traversal_m": round(outcome.traversal_m, 3), "exploration_m": round(outcome.exploration_m, 3),
+        "error": outcome.error, "wall_s": round(time.perf_counter() - t0, 1), "files": written,
+        "steps": [{"step": st.index + 1, "kind": st.kind, "object_id": st.object_id, "target": st.target,
+                   "success": st.success, "traversal_m": round(st.traversal_m, 3), "path": [list(p) for p in st.path]}
+                  for st in outcome.steps],
+    }
+    written["demo"] = str(out / "demo.json")
     (out / "demo.json").write_text(json.dumps(summary, indent=1))
     return summary
 
 
-def _colorize(depth_m: np.ndarray) -> np.ndarray:
-    import matplotlib
-
-    d = np.clip(depth_m / max(1e-6, float(np.percentile(depth_m[depth_m > 0], 99)) if (depth_m > 0).any() else 1.0), 0, 1)
-    return (matplotlib.colormaps["viridis"](d)[..., :3] * 255).astype(np.uint8)
-
-
-def _seg_colors(seg: np.ndarray) -> np.ndarray:
-    rng = np.random.default_rng(0)
-    lut = rng.integers(40, 255, size=(int(seg.max()) + 1, 3), dtype=np.uint8)
-    lut[0] = 0
-    return lut[seg]
+def _num(x: float) -> float | None:
+    return None if x is None or not np.isfinite(x) else round(float(x), 4)
 
 
 def main(argv: list[str]) -> int:
     args = tyro.cli(DemoArgs, args=argv, prog="mopor demo")
     s = run_demo(args)
-    print(f"demo: {s['rooms']} rooms, {s['receptacles']} receptacles ({s['articulated']} articulated), "
-          f"{s['objects']} objects; toured {s['rooms_toured']} rooms, {s['travelled_m']:.1f} m "
-          f"(planned {s['planned_path_m']:.1f} m) in {s['wall_s']:.0f} s")
+    print(f"demo: {s['episode_id']} ({s['rooms']} rooms, {s['receptacles']} receptacles, {s['objects']} objects: "
+          f"{s['tags']['n_visible']} visible, {s['tags']['n_po']} P.O., {s['tags']['n_fo']} F.O., "
+          f"{s['tags']['n_swap_pairs']} swap pairs)")
+    print(f"      {s['method']}: success={s['success']}, {s['n_steps']} steps ({s['n_search_attempts']} searches), "
+          f"SRN={s['srn']}, EOD={s['eod']}, TTL={s['ttl_m']} m; explored {s['exploration_m']:.1f} m first; "
+          f"{s['wall_s']:.0f} s" + (f"; {s['error']}" if s["error"] else ""))
+    print(f"files in {Path(args.out)}/:")
     for k, v in s["files"].items():
-        print(f"  {k:18s} {v}")
+        print(f"  {k:20s} {v}")
     return 0

@@ -36,7 +36,13 @@ from mopor_maniskill.core.boxes import Box3D
 from mopor_maniskill.core.collision import CollisionResolution, ObjectFootprint
 from mopor_maniskill.core.episode import EpisodeSpec
 from mopor_maniskill.core.navgrid import M2D, GeodesicDistance
-from mopor_maniskill.core.planning import Action, PickPlace, PlanningState, PlanningStateError, Search
+from mopor_maniskill.core.planning import (
+    Action,
+    PickPlace,
+    PlanningState,
+    PlanningStateError,
+    Search,
+)
 from mopor_maniskill.core.receptacle_grid import ReceptacleGrid
 from mopor_maniskill.core.world_model import (
     ObjectEntry,
@@ -49,7 +55,7 @@ from mopor_maniskill.perception.current import surfaces_of
 from .methods import Method, get_method
 from .task import EvalConfig
 
-__all__ = ["Decision", "EpisodeOutcome", "EpisodeRunner", "StepRecord", "run_episode"]
+__all__ = ["Decision", "EpisodeOutcome", "EpisodeRunner", "StepRecord", "episode_row", "make_env", "run_episode"]
 
 
 @dataclass(frozen=True)
@@ -690,11 +696,6 @@ def run_episode_task(task) -> EpisodeRow:  # noqa: F821  (imported lazily below)
     """:func:`mopor_maniskill.eval.task.run_task`'s body: never raises for a failing episode."""
     import torch
 
-    from mopor_maniskill.core.metrics import eod, srn, ttl
-
-    from .rows import EpisodeRow
-    from .task import config_hash
-
     torch.set_num_threads(max(1, task.config.torch_threads))
     t0 = time.perf_counter()
     spec = None
@@ -719,6 +720,16 @@ def run_episode_task(task) -> EpisodeRow:  # noqa: F821  (imported lazily below)
     finally:
         if env is not None:
             env.close()
+    return episode_row(task, spec, out, time.perf_counter() - t0)
+
+
+def episode_row(task, spec: EpisodeSpec | None, out: EpisodeOutcome, wall_s: float):
+    """The :class:`~mopor_maniskill.eval.rows.EpisodeRow` (``episodes.csv`` row) of an outcome of ``task`` on ``spec`` (None: generation failed)."""
+    from mopor_maniskill.core.metrics import eod, srn, ttl
+
+    from .rows import EpisodeRow
+    from .task import config_hash
+
     tags = spec.tags if spec is not None else None
     n = len(spec.objects) if spec is not None else 0
     return EpisodeRow(
@@ -730,5 +741,5 @@ def run_episode_task(task) -> EpisodeRow:  # noqa: F821  (imported lazily below)
         srn=srn(out.success, n, out.n_steps), eod=eod(out.n_unseen_start, out.n_search_attempts),
         ttl_m=ttl(out.success, out.traversal_m), traversal_m=out.traversal_m, oracle_ttl_m=math.nan,
         exploration_m=out.exploration_m, perception_s=out.perception_s, planning_s=out.planning_s,
-        skills_s=out.skills_s, wall_s=time.perf_counter() - t0, error=out.error,
+        skills_s=out.skills_s, wall_s=float(wall_s), error=out.error,
         config_hash=config_hash(task.config), git_sha=task.git_sha)

@@ -11,15 +11,18 @@ __all__ = ["FrameRecorder"]
 
 
 class FrameRecorder(gym.Wrapper):
-    """Keeps every ``every``-th egocentric RGB frame and rendered top-down frame while ``active``.
+    """Keeps every ``every``-th egocentric RGB frame and every ``topdown_every``-th rendered
+    top-down frame (default: ``every``; 0: none) while ``active``.
 
     The env must be made with ``render_mode="rgb_array"`` for the top-down frames (the env's
-    human render camera looks down on the apartment).
+    human render camera looks down on the apartment). A top-down frame costs a render of its
+    own: a sparser ``topdown_every`` makes a cheap time-lapse.
     """
 
-    def __init__(self, env, every: int = 3, max_frames: int = 3000):
+    def __init__(self, env, every: int = 3, max_frames: int = 3000, topdown_every: int | None = None):
         super().__init__(env)
         self.every = int(every)
+        self.topdown_every = self.every if topdown_every is None else int(topdown_every)
         self.max_frames = int(max_frames)
         self.active = False
         self.ego: list[np.ndarray] = []
@@ -29,11 +32,13 @@ class FrameRecorder(gym.Wrapper):
     def step(self, action):
         out = self.env.step(action)
         self._k += 1
-        if self.active and self._k % self.every == 0 and len(self.ego) < self.max_frames:
-            obs = out[0]
-            self.ego.append(np.asarray(obs["sensor_data"]["head_camera"]["rgb"][0].cpu().numpy()))
-            if self.env.unwrapped.render_mode == "rgb_array":
-                self.top.append(np.asarray(self.env.render()[0].cpu().numpy()))
+        if not self.active:
+            return out
+        if self._k % self.every == 0 and len(self.ego) < self.max_frames:
+            self.ego.append(np.asarray(out[0]["sensor_data"]["head_camera"]["rgb"][0].cpu().numpy()))
+        if (self.topdown_every > 0 and self._k % self.topdown_every == 0 and len(self.top) < self.max_frames
+                and self.env.unwrapped.render_mode == "rgb_array"):
+            self.top.append(np.asarray(self.env.render()[0].cpu().numpy()))
         return out
 
     def write(self, folder: str | Path, stem: str, fps: int = 20) -> list[Path]:
