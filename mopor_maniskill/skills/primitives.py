@@ -358,14 +358,15 @@ def pick(ctx: SkillContext, object_id: str, settle_steps: int = 3) -> SkillResul
         return t.result("pick", False, f"unknown object {object_id!r}")
     if u.held_object is not None:
         return t.result("pick", False, f"already holding {u.held_object}")
+    # a closed container is named first: it is what the caller has to fix, wherever it stands
+    sup = support_of(ctx.env, object_id)
+    if sup is not None and not is_enclosure_open(ctx.env, *sup):
+        return t.result("pick", False, f"{object_id} is inside closed {sup[0]} ({sup[1]})")
     p = u.object_positions()[object_id]
     base = motion.base_pose(ctx.env)
     d = math.hypot(p[0] - base[0], p[1] - base[1])
     if d > REACH_M:
         return t.result("pick", False, f"{object_id} is {d:.2f} m away (reach {REACH_M} m)")
-    sup = support_of(ctx.env, object_id)
-    if sup is not None and not is_enclosure_open(ctx.env, *sup):
-        return t.result("pick", False, f"{object_id} is inside closed {sup[0]} ({sup[1]})")
     u.attach(object_id)
     motion.hold(ctx.env, settle_steps, on_step=t.on_step)
     return t.result("pick", True, support=sup)
