@@ -527,7 +527,7 @@ class EpisodeRunner:
         return found
 
     def _search(self, a: Search) -> StepRecord:
-        from mopor_maniskill.skills.explore import _groups, look_at_receptacle
+        from mopor_maniskill.skills.explore import _groups, look_at_receptacle, look_into
         from mopor_maniskill.skills.primitives import (
             _Tracker,
             close_receptacle,
@@ -567,7 +567,7 @@ class EpisodeRunner:
                 if nav.success:
                     for group in _groups(rec):
                         results.append(open_receptacle(self.ctx, rid, joint=group, sought=sought))
-                        results.append(navigate(self.ctx, rid, distance_m=0.75, sought=sought))
+                        results.extend(look_into(self.ctx, rec, group, sought=sought))
                         self.wm = self._observe(self.wm)
                         hit = a.object_id in {o.object_id for o in self.wm.objects if o.status != "unseen"}
                         results.append(navigate(self.ctx, rid, distance_m=open_stand_distance(rec), sought=sought))

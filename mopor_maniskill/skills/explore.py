@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from mopor_maniskill.core.world_model import SkillResult
 
@@ -20,7 +20,7 @@ from . import motion
 from .primitives import SkillContext, _Tracker, close_receptacle, navigate, open_receptacle
 from .scene import open_stand_distance, stand_candidates
 
-__all__ = ["ExplorationReport", "explore", "look_at_receptacle"]
+__all__ = ["ExplorationReport", "explore", "look_at_receptacle", "look_into"]
 
 
 @dataclass(frozen=True)
@@ -65,6 +65,23 @@ def look_at_receptacle(ctx: SkillContext, rec, distances=(0.6, 0.35), sought=())
     return out
 
 
+FAR_LOOK_M = 1.3
+"""Behind open doors a second, shallower look from this far: from a head-height camera the
+shelf above hides the back of a lower shelf at close range (a cup deep on a cabinet's bottom
+shelf is seen from 1.3 m, not from 0.75 m)."""
+
+
+def look_into(ctx: SkillContext, rec, group: tuple[str, ...], sought=()) -> list[SkillResult]:
+    """With ``group`` of ``rec`` open: a close, steep look inside, and behind doors a far one.
+    The far look is optional: where no stand point is reachable it is reported as a look that
+    saw what it saw on the way (its metres still count), not as a failed skill."""
+    out = [navigate(ctx, rec.id, distance_m=0.75, sought=sought)]
+    if any(j.name in group and j.kind == "revolute" for j in rec.joints):
+        far = navigate(ctx, rec.id, distance_m=FAR_LOOK_M, sought=sought)
+        out.append(far if far.success else replace(far, skill="look", success=True, reason=""))
+    return out
+
+
 def explore(ctx: SkillContext, spin_headings: int = 8, open_containers: bool = True,
             close_view_m: float = 0.35) -> ExplorationReport:
     """Explore the env's current scene (normally reset to the goal phase)."""
@@ -99,7 +116,7 @@ def explore(ctx: SkillContext, spin_headings: int = 8, open_containers: bool = T
             continue
         for group in _groups(rec):
             results.append(open_receptacle(ctx, rec.id, joint=group))
-            results.append(navigate(ctx, rec.id, distance_m=0.75))  # a closer, steeper look inside
+            results.extend(look_into(ctx, rec, group))
             results.append(navigate(ctx, rec.id, distance_m=open_stand_distance(rec)))
             results.append(close_receptacle(ctx, rec.id, joint=group))
     return ExplorationReport(tuple(results), float(sum(r.traversal_m for r in results)),
