@@ -187,6 +187,15 @@ class EpisodeRunner:
         finally:
             self.outcome.perception_s += time.perf_counter() - t
 
+    def _fused(self, read):
+        """A memory read (boxes are fitted lazily, on read: clustering, outlier removal), timed
+        as perception."""
+        t = time.perf_counter()
+        try:
+            return read()
+        finally:
+            self.outcome.perception_s += time.perf_counter() - t
+
     @property
     def step_limit(self) -> int:
         return int(self.config.max_steps_factor * len(self.spec.objects) + 10)
@@ -201,8 +210,8 @@ class EpisodeRunner:
         rep = explore(self.ctx)
         self.outcome.exploration_m = rep.traversal_m
         mem = self.goal_perceiver.memory
-        self.goal_objects = mem.objects()
-        self.receptacles = mem.receptacles()
+        self.goal_objects = self._fused(mem.objects)
+        self.receptacles = self._fused(mem.receptacles)
         return rep
 
     def observe_current(self) -> WorldModel:
@@ -246,7 +255,7 @@ class EpisodeRunner:
     def _observe(self, wm: WorldModel) -> WorldModel:
         """Fold the current-phase memory into the world model (discoveries included)."""
         known = {o.object_id for o in wm.objects}
-        entries = [e for e in self.current_perceiver.memory.objects() if e.object_id in known]
+        entries = [e for e in self._fused(self.current_perceiver.memory.objects) if e.object_id in known]
         return wm.with_observations(entries, self._pose())
 
     # ------------------------------------------------------------------ candidates
@@ -516,9 +525,10 @@ class EpisodeRunner:
                 look(self.ctx)
                 wm = replace(wm, objects=tuple(replace(x, current=None, status="unseen") if x.object_id == oid else x
                                                for x in wm.objects))
-        others = [e for e in mem.objects() if e.object_id != oid and e.object_id in {x.object_id for x in wm.objects}]
+        seen = self._fused(mem.objects)
+        others = [e for e in seen if e.object_id != oid and e.object_id in {x.object_id for x in wm.objects}]
         if oid is not None and not ok:
-            others = [e for e in mem.objects() if e.object_id in {x.object_id for x in wm.objects}]
+            others = [e for e in seen if e.object_id in {x.object_id for x in wm.objects}]
         wm = wm.with_observations(others, self._pose())
         self.wm = wm
         found = tuple(sorted(before - {o.object_id for o in wm.objects if o.status == "unseen"}))
