@@ -21,10 +21,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.agent_model import CAMERA_FOV_RAD, CAMERA_HEIGHT_M, camera_pose
+from ..core.agent_model import CAMERA_FOV_RAD, CAMERA_HEIGHT_M, REACH_M, camera_pose
 from ..core.default_episode import collision_tags
 from ..core.episode import EpisodeSpec, EpisodeTags, ObjectSpec, Placement, Pose2D, ReceptacleSpec
 from ..core.layout import LayoutConfig, furnish, generate_layout
+from ..core.navgrid import M2D, Geodesics
 from ..core.object_catalog import OBJECT_CATEGORIES, ObjectCategory
 from ..core.placement import SurfaceOccupancy, SurfaceSlot, footprint_rect, surface_rect
 from ..core.visibility import (
@@ -41,6 +42,8 @@ __all__ = ["GenerationError", "GeneratorConfig", "check_request", "episode_seed"
 GENERATOR_VERSION = "mopor-gen/2"
 EYE_LEVEL_MARGIN_M = 0.15
 """Open surfaces higher than the camera minus this are never used for placements."""
+STAND_MARGIN_M = 0.25
+"""Every object position needs reachable floor within ``REACH_M`` minus this."""
 
 
 class GenerationError(ValueError):
@@ -573,6 +576,18 @@ def _check_reachable(spec: EpisodeSpec) -> None:
     bad = [p.what for p in check_episode(spec, "attempt") if "not reachable" in p.what or "free floor" in p.what]
     if bad:
         raise GenerationError(bad[0])
+    # reachable also means within arm's reach: a free cell of the start's floor component close
+    # enough to pick there (a toilet tank in a narrow bathroom can be 'reachable' but not reached)
+    grid = M2D.from_episode(spec)
+    geo = Geodesics(grid)
+    comp = geo.approach((spec.agent_start.x, spec.agent_start.y)).component
+    rows, cols = np.nonzero(geo.labels == comp)
+    free = grid.cell_to_world(np.stack([rows, cols], axis=1))
+    for o in spec.objects:
+        for what, pl in (("current", o.current), ("goal", o.goal)):
+            d = np.hypot(free[:, 0] - pl.position[0], free[:, 1] - pl.position[1])
+            if not len(d) or d.min() > REACH_M - STAND_MARGIN_M:
+                raise GenerationError(f"object {o.id} {what}: no floor within reach ({REACH_M - STAND_MARGIN_M:.2f} m)")
 
 
 def generate_episode(split: str | SplitConfig, seed: int, index: int,

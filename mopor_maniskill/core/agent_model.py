@@ -20,6 +20,7 @@ __all__ = [
     "CAMERA_HEIGHT_M",
     "CAMERA_NEAR_M",
     "CAMERA_PITCH_RAD",
+    "REACH_M",
     "camera_pose",
     "intrinsics",
 ]
@@ -31,6 +32,8 @@ CAMERA_PITCH_RAD = 0.4363   # 25 degrees down
 CAMERA_FOV_RAD = math.radians(90.0)  # vertical field of view
 CAMERA_NEAR_M = 0.05
 CAMERA_FAR_M = 20.0
+REACH_M = 1.5
+"""Horizontal distance from the base centre within which the magic grasp can pick or place."""
 
 
 def camera_pose(base: Pose2D) -> tuple[np.ndarray, np.ndarray]:

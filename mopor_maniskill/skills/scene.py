@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from mopor_maniskill.core.agent_model import REACH_M
 from mopor_maniskill.core.boxes import Box3D
 from mopor_maniskill.core.episode import EpisodeSpec, ReceptacleSpec
 
@@ -28,8 +29,6 @@ __all__ = [
     "support_of",
 ]
 
-REACH_M = 1.5
-"""Horizontal distance from the base centre within which the magic grasp can pick or place."""
 OPEN_FRACTION = 0.7
 """A joint counts as open at this fraction of its travel (and closed within ``1 - OPEN_FRACTION``
 of its lower limit). The env's joint drives settle 5-20% short of their targets."""
