@@ -84,10 +84,16 @@ def test_traversal_is_the_sum_of_the_steps(stepped):
     assert all(s.traversal_m >= 0 for _, s in trace)
 
 
-def test_run_eval_writes_rows_summaries_and_refuses_to_overwrite(tmp_path):
-    out = tmp_path / "run"
+@pytest.fixture(scope="module")
+def local_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("eval") / "run"
     run = EvalRun(("oracle", "ours-gt"), (SPLIT,), 1, SEED, out, CONFIG, workers=1, progress=False)
-    rows = run_eval(run)
+    return run, run_eval(run)
+
+
+def test_run_eval_writes_rows_summaries_and_refuses_to_overwrite(local_run):
+    run, rows = local_run
+    out = run.out
     assert len(rows) == 2
     with open(out / "episodes.csv") as f:
         reader = csv.DictReader(f)
@@ -111,3 +117,26 @@ def test_run_eval_writes_rows_summaries_and_refuses_to_overwrite(tmp_path):
     again = run_eval(EvalRun(run.methods, run.splits, 1, SEED, out, CONFIG, workers=1, resume=True,
                              progress=False))
     assert len(again) == 2
+
+
+TIMINGS = ("perception_s", "planning_s", "skills_s", "wall_s")
+
+
+@pytest.mark.ray
+def test_ray_backend_gives_the_same_rows_as_local(local_run, tmp_path):
+    """A real episode on a real local Ray runtime: the same row as the local backend, timings aside."""
+    ray = pytest.importorskip("ray")
+    _, rows = local_run
+    want = next(r for r in rows if r.method == "oracle").to_dict()
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        got_rows = run_eval(EvalRun(("oracle",), (SPLIT,), 1, SEED, tmp_path / "ray", CONFIG,
+                                    workers=1, backend="ray", progress=False))
+    finally:
+        ray.shutdown()
+    got = got_rows[0].to_dict()
+    for k in want:
+        if k in TIMINGS:
+            continue
+        a, b = want[k], got[k]
+        assert a == b or (isinstance(a, float) and math.isnan(a) and math.isnan(b)), k
