@@ -658,22 +658,23 @@ class _OracleQueue:
         self.oracle.reset(seed)
         from mopor_maniskill.policies.planner.baselines import NearestPlanner
 
+        self.queue = list(self.oracle.plan)
         self.fallback = NearestPlanner()
 
     def act(self, state: PlanningState) -> Action:
-        while self.oracle._queue:
-            a = self.oracle._queue[0]
+        while self.queue:
+            a = self.queue[0]
             try:
                 o = state.object(a.object_id)
             except KeyError:
-                self.oracle._queue.pop(0)
+                self.queue.pop(0)
                 continue
             if o.done:
-                self.oracle._queue.pop(0)
+                self.queue.pop(0)
                 continue
             if not o.actionable:
                 break
-            self.oracle._queue.pop(0)
+            self.queue.pop(0)
             if a.target == "buffer" and not o.buffer:
                 return PickPlace(a.object_id, "buffer")
             return state.action_for(a.object_id)

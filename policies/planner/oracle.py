@@ -293,8 +293,11 @@ class OraclePlanner:
     def reset(self, seed: int | None = None) -> None:
         sol = oracle_solution(self.mdp, self.time_limit_s)
         self.solution = sol
-        self._queue = [PickPlace(self.mdp.object_ids[sol.chains[j].object_index],
-                                 "buffer" if sol.chains[j].to_buffer else "goal") for j in sol.order]
+        self.plan: tuple[PickPlace, ...] = tuple(
+            PickPlace(self.mdp.object_ids[sol.chains[j].object_index], "buffer" if sol.chains[j].to_buffer else "goal")
+            for j in sol.order)
+        """The optimal order of pick-places (buffer moves included), fixed at reset."""
+        self._queue = list(self.plan)
 
     def act(self, state: PlanningState) -> PickPlace:
         if any(o.unseen for o in state.objects):
