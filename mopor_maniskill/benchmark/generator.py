@@ -39,7 +39,7 @@ from .splits import SplitConfig, get_split
 
 __all__ = ["GenerationError", "GeneratorConfig", "check_request", "episode_seed", "generate_episode"]
 
-GENERATOR_VERSION = "mopor-gen/2"
+GENERATOR_VERSION = "mopor-gen/3"
 EYE_LEVEL_MARGIN_M = 0.15
 """Open surfaces higher than the camera minus this are never used for placements."""
 STAND_MARGIN_M = 0.25
@@ -68,6 +68,21 @@ def episode_seed(split: str, seed: int, index: int, attempt: int = 0) -> int:
     """Deterministic 31-bit seed of one generation attempt."""
     h = hashlib.sha256(f"{split}|{seed}|{index}|{attempt}".encode()).digest()
     return int.from_bytes(h[:4], "little") & 0x7FFFFFFF
+
+
+def _weighted_order(cands, rng: np.random.Generator) -> list:
+    """The slots of ``[(slot, weight)]`` in a random order drawn without replacement by weight."""
+    if not cands:
+        return []
+    w = np.array([c[1] for c in cands], dtype=float)
+    return [cands[int(k)][0] for k in rng.choice(len(cands), size=len(cands), replace=False, p=w / w.sum())]
+
+
+def _kept_alike(a: ObjectCategory, b: ObjectCategory) -> bool:
+    """Whether two categories share a tidy room type: swapped, each sits where the other is kept,
+    which commonsense can then still guess (two kitchen things, not a banana in the bathroom)."""
+    rooms = {p.partition("|")[0] for p, _ in a.tidy}
+    return any(p.partition("|")[0] in rooms for p, _ in b.tidy)
 
 
 def _rng(seed: int, tag: str) -> np.random.Generator:
@@ -197,6 +212,10 @@ class _Attempt:
         return self._grid_cache
 
     # ---- goals
+    def _place_key(self, slot: SurfaceSlot) -> str:
+        """``"room_type|receptacle_category"`` of a slot, the catalog's place key."""
+        return f"{self.room_type[slot.receptacle.room]}|{slot.receptacle.category}"
+
     def _slots_for(self, places, enclosed=None):
         out = []
         for place, w in places:
@@ -258,8 +277,10 @@ class _Attempt:
             pool = [c for c in available if has_class(c, kind)]
             if not pool:
                 raise GenerationError(f"no object category is tidily kept at a {kind} place")
-            for _ in range(2):
+            for k in range(2):
                 fresh = [c for c in pool if c not in cats] or pool
+                if k == 1:
+                    fresh = [c for c in fresh if _kept_alike(c, cats[-1])] or fresh
                 cats.append(fresh[int(rng.integers(len(fresh)))])
         order = list(rng.permutation(len(available)))
         k = 0
@@ -321,7 +342,9 @@ class _Attempt:
                     if cats[i] not in pool or cats[j] not in pool or _retry:
                         # draw a pair of categories kept at places of this class
                         for k in (i, j):
-                            cats[k] = pool[int(rng.integers(len(pool)))]
+                            alike = [c for c in pool if _kept_alike(c, cats[i])] if k == j else []
+                            pick = alike or pool
+                            cats[k] = pick[int(rng.integers(len(pick)))]
                             sizes[k] = tuple(round(float(v), 3) for v in rng.uniform(cats[k].size_min, cats[k].size_max))
                     gi = goal_at_class(i, kind, sizes[j])
                     gj = None
@@ -393,7 +416,11 @@ class _Attempt:
         for b in blockers:
             placed = False
             first = [paired[b]] if b in paired else []
-            for v in [v for v in first + victims + rest if v != b and v not in victims_used]:
+            cands_v = [v for v in first + victims + rest if v != b and v not in victims_used]
+            # a blocker sits where commonsense would leave it first (its misplaced or tidy places)
+            plausible = {p for p, _ in cats[b].misplaced} | {p for p, _ in cats[b].tidy}
+            cands_v.sort(key=lambda v: self._place_key(goals[v][0]) not in plausible)
+            for v in cands_v:
                 slot, gp = goals[v]
                 kind = "fo" if slot.surface.enclosed else ("visible" if slot.key in vis_points else "po")
                 if quota[kind] <= 0 or slot.receptacle.id == goals[b][1].receptacle_id:
@@ -512,12 +539,13 @@ class _Attempt:
         else:
             pref, other = cands, []
         seen = {s.key for s, _ in pref}
-        cands = pref + [(s, w) for s, w in other if s.key not in seen]
-        if not cands:
+        other = [(s, w) for s, w in other if s.key not in seen]
+        if not pref and not other:
             return False
-        w = np.array([c[1] for c in cands], dtype=float)
-        for k in rng.choice(len(cands), size=len(cands), replace=False, p=w / w.sum()):
-            slot = cands[int(k)][0]
+        # every commonsense place is tried before any other place: drawn together, the many
+        # low-weight "anywhere" slots outweighed the few prior ones and half the unseen objects
+        # ended up where no searcher could expect them
+        for slot in _weighted_order(pref, rng) + _weighted_order(other, rng):
             pts = None
             if kind == "visible":
                 pts = self._big_enough(vis_points.get(slot.key), size, slot.surface.z + size[2] / 2)

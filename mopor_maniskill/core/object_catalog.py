@@ -2,7 +2,9 @@
 
 Written by hand from common sense for this project. ``tidy`` lists where an object category is
 kept in a tidy home (``"room_type|receptacle_category"`` with weights); ``misplaced`` lists
-plausible-but-wrong places where it gets left. The generator draws goal placements from ``tidy``
+plausible-but-wrong places where it gets left, closed ones included (cereal put away in the
+fridge, a book in a TV-stand drawer) so that objects hidden in closed receptacles follow
+commonsense too. The generator draws goal placements from ``tidy``
 and untidy (current) placements from ``misplaced``. The Housekeep annotations are *not* used here:
 the search model (UODM) is trained on those and must be graded on priors it did not see.
 """
@@ -50,25 +52,25 @@ def _p(spec: str) -> tuple[tuple[str, float], ...]:
 
 _O = ObjectCategory
 _FRUIT_TIDY = _p("kitchen|fridge:3, kitchen|counter:2, dining_room|dining_table:1, kitchen|kitchen_island:1")
-_FRUIT_MIS = _p("living_room|coffee_table:3, living_room|sofa, bedroom|nightstand:2, bedroom|desk, office|desk, living_room|side_table")
+_FRUIT_MIS = _p("living_room|coffee_table:3, living_room|sofa, bedroom|nightstand:2, bedroom|desk, office|desk, living_room|side_table, kitchen|kitchen_cabinet:2, dining_room|sideboard")
 _FOOD_TIDY = _p("kitchen|kitchen_cabinet:3, kitchen|pantry_shelf:3, kitchen|counter")
-_FOOD_MIS = _p("living_room|coffee_table:2, bedroom|desk, office|desk:2, living_room|tv_stand, dining_room|dining_table")
+_FOOD_MIS = _p("living_room|coffee_table:2, bedroom|desk, office|desk:2, living_room|tv_stand, dining_room|dining_table, kitchen|fridge:2, dining_room|sideboard:2")
 _DISH_TIDY = _p("kitchen|kitchen_cabinet:3, dining_room|sideboard:2, kitchen|counter")
-_DISH_MIS = _p("living_room|coffee_table:3, bedroom|nightstand, office|desk:2, bedroom|desk, kitchen|kitchen_sink:2, living_room|side_table")
+_DISH_MIS = _p("living_room|coffee_table:3, bedroom|nightstand, office|desk:2, bedroom|desk, kitchen|kitchen_sink:2, living_room|side_table, kitchen|fridge, living_room|tv_stand")
 _TOY_TIDY = _p("kids_room|bookshelf:2, kids_room|dresser:2, living_room|bookshelf:1, living_room|tv_stand:1, bedroom|dresser")
-_TOY_MIS = _p("living_room|sofa:2, living_room|coffee_table:2, kitchen|counter, bathroom|bathtub, dining_room|dining_table, hallway|console_table, bedroom|bed")
+_TOY_MIS = _p("living_room|sofa:2, living_room|coffee_table:2, kitchen|counter, bathroom|bathtub, dining_room|dining_table, hallway|console_table, bedroom|bed, bedroom|nightstand, bedroom|wardrobe")
 _TOOL_TIDY = _p("laundry_room|laundry_shelf:3, kitchen|kitchen_cabinet:1, hallway|shoe_cabinet:1, storage_room|laundry_shelf:2")
-_TOOL_MIS = _p("kitchen|counter:2, living_room|coffee_table:2, dining_room|dining_table, bedroom|desk, office|desk, hallway|console_table")
+_TOOL_MIS = _p("kitchen|counter:2, living_room|coffee_table:2, dining_room|dining_table, bedroom|desk, office|desk, hallway|console_table, living_room|tv_stand:2, bedroom|nightstand")
 _TOILETRY_TIDY = _p("bathroom|bathroom_cabinet:3, bathroom|bathroom_sink:3, bathroom|towel_shelf:1")
-_TOILETRY_MIS = _p("bedroom|nightstand:2, bedroom|dresser, kitchen|kitchen_sink:2, living_room|coffee_table, kitchen|counter")
+_TOILETRY_MIS = _p("bedroom|nightstand:2, bedroom|dresser, kitchen|kitchen_sink:2, living_room|coffee_table, kitchen|counter, kitchen|kitchen_cabinet")
 _BOOK_TIDY = _p("living_room|bookshelf:4, office|bookshelf:3, bedroom|nightstand:1, kids_room|bookshelf:1")
-_BOOK_MIS = _p("kitchen|counter:2, dining_room|dining_table:2, living_room|sofa:2, bathroom|towel_shelf, living_room|coffee_table, bedroom|bed")
+_BOOK_MIS = _p("kitchen|counter:2, dining_room|dining_table:2, living_room|sofa:2, bathroom|towel_shelf, living_room|coffee_table, bedroom|bed, living_room|tv_stand:2, bedroom|dresser")
 _OFFICE_TIDY = _p("office|desk:3, office|filing_cabinet:3, bedroom|desk:2")
-_OFFICE_MIS = _p("kitchen|counter:2, living_room|coffee_table:2, dining_room|dining_table:2, living_room|sofa, bedroom|bed")
+_OFFICE_MIS = _p("kitchen|counter:2, living_room|coffee_table:2, dining_room|dining_table:2, living_room|sofa, bedroom|bed, bedroom|nightstand:2, dining_room|sideboard")
 _LINEN_TIDY = _p("bedroom|wardrobe:3, bathroom|towel_shelf:3, laundry_room|laundry_shelf:2, bedroom|dresser")
-_LINEN_MIS = _p("living_room|sofa:3, kitchen|counter, dining_room|dining_table, bedroom|bed:2, living_room|armchair:2")
+_LINEN_MIS = _p("living_room|sofa:3, kitchen|counter, dining_room|dining_table, bedroom|bed:2, living_room|armchair:2, bathroom|bathroom_cabinet:2, living_room|tv_stand")
 _DECOR_TIDY = _p("living_room|tv_stand:2, living_room|bookshelf:2, dining_room|sideboard:2, living_room|side_table:2, hallway|console_table:2")
-_DECOR_MIS = _p("kitchen|counter:2, bathroom|bathroom_sink, bedroom|desk, office|desk, dining_room|dining_table:2")
+_DECOR_MIS = _p("kitchen|counter:2, bathroom|bathroom_sink, bedroom|desk, office|desk, dining_room|dining_table:2, bedroom|dresser, kitchen|kitchen_cabinet")
 
 OBJECT_CATEGORIES: dict[str, ObjectCategory] = {c.name: c for c in [
     # fruit and produce

@@ -264,7 +264,10 @@ class EpisodeRunner:
 
         t = time.perf_counter()
         labels = sorted({self.wm.object(oid).label for oid in self._unseen_start})
-        cands = [ReceptacleCandidate(r.room, r.category, r.receptacle_id) for r in self.receptacles]
+        # the world model names rooms by id ("kitchen_0"); UODM reads the room *type*
+        room_type = {room.id: room.type for room in self.spec.layout.rooms}
+        cands = [ReceptacleCandidate(room_type.get(r.room, r.room), r.category, r.receptacle_id)
+                 for r in self.receptacles]
         if cands:
             for label, ranked in zip(labels, _uodm().rank_receptacles_batch(labels, cands)):
                 self._scores[label] = dict(ranked)
@@ -598,7 +601,8 @@ class EpisodeRunner:
                 self._searched.add(a.receptacle_id)
                 empty = (a.receptacle_id,)
         tries = len(self._tried.get(a.object_id, ()))
-        if not hit and tries >= self.config.max_searches_per_object * 2:
+        limit = self.config.max_searches_per_object or len(self.receptacles)
+        if not hit and tries >= limit:
             self._abandoned.add(a.object_id)
         reason = "" if ok else "; ".join(r.reason for r in results if not r.success)[:300]
         return StepRecord(index, "search", a.object_id, target, ok, reason, travelled, found, empty,

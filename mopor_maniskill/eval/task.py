@@ -25,8 +25,10 @@ class EvalConfig:
     """Egocentric camera width and height (pixels)."""
     max_steps_factor: float = 4.0
     """Step limit: an episode stops as a failure after ``max_steps_factor * n_objects + 10`` high-level steps."""
-    max_searches_per_object: int = 6
-    """An unseen object is given up after this many failed searches (its row then fails)."""
+    max_searches_per_object: int = 0
+    """An unseen object is given up after this many failed searches for it (its row then fails);
+    0: only once every receptacle of the apartment has been searched for it. The step limit
+    still bounds the episode."""
     miss_rate: float = 0.0
     """rgbd perception: per-frame detection miss rate (stand-in for a learned detector)."""
     confusion_rate: float = 0.0

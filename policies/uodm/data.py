@@ -179,3 +179,47 @@ RECEPTACLE_SYNONYMS: dict[str, tuple[str, ...]] = {
     "carpet": ("rug",),
     "basket": ("hamper",),
 }
+
+
+PROJECT_RECEPTACLE_ALIASES: dict[str, str] = {
+    "kitchen_cabinet": "bottom_cabinet",
+    "bathroom_cabinet": "bottom_cabinet",
+    "sideboard": "bottom_cabinet",
+    "filing_cabinet": "bottom_cabinet",
+    "shoe_cabinet": "bottom_cabinet",
+    "tv_stand": "bottom_cabinet",
+    "nightstand": "chest",
+    "wardrobe": "chest",
+    "bookshelf": "shelf",
+    "pantry_shelf": "shelf",
+    "towel_shelf": "shelf",
+    "laundry_shelf": "shelf",
+    "dining_table": "table",
+    "desk": "table",
+    "kitchen_island": "counter",
+    "kitchen_sink": "sink",
+    "bathroom_sink": "sink",
+}
+"""Receptacle categories of the project's apartments that Housekeep has under another name.
+
+The networks only ever saw Housekeep's 32 receptacle names (and the synonyms above); a name
+such as ``nightstand`` is far from all of them in embedding space and gets an uninformed
+score. Scoring maps it to the Housekeep category it is an instance of first."""
+
+
+def _inverse(table: dict[str, tuple[str, ...]]) -> dict[str, str]:
+    return {syn: canon for canon, syns in table.items() for syn in syns}
+
+
+_ROOM_CANON = _inverse(ROOM_SYNONYMS)
+_RECEPTACLE_CANON = {**_inverse(RECEPTACLE_SYNONYMS), **PROJECT_RECEPTACLE_ALIASES}
+
+
+def canonical_room(room: str) -> str:
+    """The Housekeep room type a room label names (``office`` → ``home_office``), else itself."""
+    return _ROOM_CANON.get(room, room)
+
+
+def canonical_receptacle(receptacle: str) -> str:
+    """The Housekeep receptacle a category names (``nightstand`` → ``chest``), else itself."""
+    return _RECEPTACLE_CANON.get(receptacle, receptacle)

@@ -23,7 +23,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from .data import receptacle_phrase, words
+from .data import canonical_receptacle, canonical_room, receptacle_phrase, words
 from .encoder import DEFAULT_ENCODER, TextEncoder, default_cache_dir
 
 CHECKPOINT_FORMAT = "mopor-uodm"
@@ -245,6 +245,8 @@ class UODM:
     def _features(
         self, objects: Sequence[str], rooms: Sequence[str], receptacles: Sequence[str]
     ) -> np.ndarray:
+        rooms = [canonical_room(x) for x in rooms]
+        receptacles = [canonical_receptacle(x) for x in receptacles]
         texts_o = [words(x) for x in objects]
         texts_r = [words(x) for x in rooms]
         texts_c = [words(x) for x in receptacles]
@@ -266,7 +268,11 @@ class UODM:
     def predict_pairs(
         self, objects: Sequence[str], rooms: Sequence[str], receptacles: Sequence[str]
     ) -> PairScores:
-        """Filter probability, ranking score and final score for each (object, room, receptacle)."""
+        """Filter probability, ranking score and final score for each (object, room, receptacle).
+
+        Room and receptacle labels Housekeep knows under another name (``office``, ``nightstand``:
+        :data:`~.data.PROJECT_RECEPTACLE_ALIASES`) are scored as that name.
+        """
         if not (len(objects) == len(rooms) == len(receptacles)):
             raise ValueError("objects, rooms and receptacles must have the same length")
         for i, triple in enumerate(zip(objects, rooms, receptacles)):
