@@ -416,7 +416,11 @@ class EpisodeRunner:
     def _planner_for_episode(self):
         if not hasattr(self, "_planner"):
             if self.method.planner == "oracle":
-                self._planner = _OracleQueue(_planner("oracle", self.spec, self.metric))
+                from mopor_maniskill.skills.scene import StandPointMetric
+
+                # planned with the metres the skills drive (stand point to stand point)
+                stand_metric = StandPointMetric(self.spec, self.grid.geodesics, self.metric)
+                self._planner = _OracleQueue(_planner("oracle", self.spec, stand_metric))
             else:
                 self._planner = _planner(self.method.planner, self.spec, self.metric)
             self._planner.reset(self.seed)

@@ -18,6 +18,7 @@ __all__ = [
     "HOLD_FORWARD_M",
     "OPEN_FRACTION",
     "REACH_M",
+    "StandPointMetric",
     "any_joint_open",
     "enclosure_joints",
     "gt_boxes",
@@ -25,6 +26,7 @@ __all__ = [
     "object_box",
     "object_yaw",
     "open_stand_distance",
+    "reach_stand_points",
     "stand_candidates",
     "support_of",
 ]
@@ -142,3 +144,59 @@ def stand_candidates(rec: ReceptacleSpec, target_xy=None, distance_m: float = 0.
         sides += [(w / 2 + distance_m, ly), (-w / 2 - distance_m, ly), (lx, d / 2 + distance_m)]
     face = (rec.pose.x, rec.pose.y) if target_xy is None else (float(target_xy[0]), float(target_xy[1]))
     return [(rec.pose.transform(*s), face) for s in sides]
+
+
+def reach_stand_points(geodesics, rec: ReceptacleSpec, xy) -> list[tuple[float, float]]:
+    """Where the base can stand to reach ``xy`` on ``rec``: the reachable stand points beside
+    it (in front only for articulated receptacles) within arm's reach, as the pick and place
+    skills choose among them (they take the one nearest to where the agent comes from)."""
+    cands = stand_candidates(rec, xy, 0.7 if rec.articulated else 0.55, front_only=rec.articulated)
+    out = []
+    for stand, _face in cands:
+        app = geodesics.approach(stand, max_snap_m=0.4)
+        if app.ok and math.hypot(app.xy[0] - xy[0], app.xy[1] - xy[1]) <= REACH_M - 0.1:
+            out.append((float(app.xy[0]), float(app.xy[1])))
+    return out
+
+
+class StandPointMetric:
+    """Geodesic metres between the places the base stands to reach two points.
+
+    The skills never drive to an object: they stop beside its receptacle within arm's reach, so
+    two objects on one table cost nothing to go between, whatever the metres between their
+    centres. ``metric(p, q)`` is the shortest ``base`` distance between a stand point for ``p``
+    and one for ``q`` (a point on no receptacle, like the agent's start, is its own stand; one
+    with no reachable stand falls back to itself), a lower bound on what the skills drive. The
+    oracle plans with it so that its order is optimal for the motion that is executed.
+    """
+
+    def __init__(self, spec: EpisodeSpec, geodesics, base):
+        self.spec = spec
+        self.geodesics = geodesics
+        self.base = base
+        self._stands: dict[tuple[float, float], list[tuple[float, float]]] = {}
+        self._on: dict[tuple[float, float], ReceptacleSpec] = {}
+        for o in spec.objects:
+            for pl in (o.current, o.goal):
+                self._on[(round(pl.position[0], 4), round(pl.position[1], 4))] = spec.receptacle(pl.receptacle_id)
+
+    def _receptacle_at(self, xy) -> ReceptacleSpec | None:
+        rec = self._on.get((round(xy[0], 4), round(xy[1], 4)))
+        if rec is not None:
+            return rec
+        for r in self.spec.receptacles:  # a buffer or any other point on a footprint
+            lx, ly = r.pose.inverse_transform(xy[0], xy[1])
+            if abs(lx) <= r.size[0] / 2 and abs(ly) <= r.size[1] / 2:
+                return r
+        return None
+
+    def stands(self, xy) -> list[tuple[float, float]]:
+        key = (float(xy[0]), float(xy[1]))
+        if key not in self._stands:
+            rec = self._receptacle_at(key)
+            pts = reach_stand_points(self.geodesics, rec, key) if rec is not None else []
+            self._stands[key] = pts or [key]
+        return self._stands[key]
+
+    def __call__(self, a, b) -> float:
+        return min(self.base(s, t) for s in self.stands(a) for t in self.stands(b))

@@ -1,0 +1,45 @@
+"""The oracle's travel model: metres between the stand points the skills use, not object centres."""
+
+from __future__ import annotations
+
+import itertools
+
+from mopor_maniskill.benchmark.generator import generate_episode
+from mopor_maniskill.core.navgrid import M2D, GeodesicDistance
+from mopor_maniskill.skills.scene import StandPointMetric
+
+
+def test_stand_metric_is_shorter_than_centre_geodesics_and_straight_along_one_receptacle():
+    spec = generate_episode("multi-10-po", 0, 4)
+    grid = M2D.from_episode(spec)
+    base = GeodesicDistance(grid)
+    m = StandPointMetric(spec, grid.geodesics, base)
+    pts = [o.current.position[:2] for o in spec.objects] + [o.goal.position[:2] for o in spec.objects]
+    pairs = list(itertools.combinations(pts, 2))
+    # centres snap to the nearest free cell, stands stand off a little: within a few cells of it
+    assert all(m(p, q) <= base(p, q) + 0.25 for p, q in pairs)
+    assert sum(m(p, q) for p, q in pairs) < 0.8 * sum(base(p, q) for p, q in pairs)
+    # two objects on one receptacle: the base only slides along its side (no detour around it)
+    by_rec = {}
+    for o in spec.objects:
+        by_rec.setdefault(o.current.receptacle_id, []).append(o.current.position[:2])
+    shared = [ps for ps in by_rec.values() if len(ps) > 1]
+    assert shared, "episode should put two objects on one receptacle"
+    for ps in shared:
+        gap = ((ps[0][0] - ps[1][0]) ** 2 + (ps[0][1] - ps[1][1]) ** 2) ** 0.5
+        assert m(ps[0], ps[1]) <= gap + 0.1
+    # the agent's start lies on no receptacle: it is its own stand point
+    start = (spec.agent_start.x, spec.agent_start.y)
+    assert m.stands(start) == [start]
+
+
+def test_oracle_plans_less_travel_with_stand_points_than_with_centres():
+    from mopor_maniskill.policies.planner.episode_mdp import mdp_from_episode
+    from mopor_maniskill.policies.planner.oracle import oracle_solution
+
+    spec = generate_episode("multi-10-po", 0, 4)
+    grid = M2D.from_episode(spec)
+    base = GeodesicDistance(grid)
+    centre = oracle_solution(mdp_from_episode(spec, base, seed=0), 2.0)
+    stand = oracle_solution(mdp_from_episode(spec, StandPointMetric(spec, grid.geodesics, base), seed=0), 2.0)
+    assert stand.ttl_m < centre.ttl_m
