@@ -26,6 +26,7 @@ from .scene import (
     any_joint_open,
     gt_boxes,
     is_enclosure_open,
+    reach_stand_points,
     stand_candidates,
     support_of,
 )
@@ -231,8 +232,8 @@ def _resolve_target(ctx: SkillContext, target, distance_m: float | None = None):
             reach_xy = (float(p[0]), float(p[1]))
             if sup is None:
                 return reach_xy, reach_xy, ""  # not on furniture (floor): drive next to it
-            rec = spec.receptacle(sup[0])
-            cands = stand_candidates(rec, reach_xy, 0.7 if rec.articulated else 0.55, front_only=rec.articulated)
+            # the stand rule the oracle's StandPointMetric plans with; the nearest one is taken below
+            cands = [(s, reach_xy) for s in reach_stand_points(ctx.geodesics, spec.receptacle(sup[0]), reach_xy)]
             fallback = []
         else:
             return None, None, f"unknown navigation target {target!r} (not a receptacle or object id)"
