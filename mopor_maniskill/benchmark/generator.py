@@ -33,13 +33,14 @@ from ..core.visibility import (
     _project,
     _rays_blocked,
     object_visibility,
+    open_view_pixels,
     scene_boxes,
 )
 from .splits import SplitConfig, get_split
 
 __all__ = ["GenerationError", "GeneratorConfig", "check_request", "episode_seed", "generate_episode"]
 
-GENERATOR_VERSION = "mopor-gen/3"
+GENERATOR_VERSION = "mopor-gen/4"
 EYE_LEVEL_MARGIN_M = 0.15
 """Open surfaces higher than the camera minus this are never used for placements."""
 STAND_MARGIN_M = 0.25
@@ -62,6 +63,11 @@ class GeneratorConfig:
     """Agent start poses scored per attempt."""
     gap_m: float = 0.03
     """Minimum gap between object footprints on a surface."""
+    findable_px: float = 6.0
+    """Behind doors an object (goal or current place) must show at least this many pixels
+    (geometric estimate at the split's reference resolution, 1.5 x perception's ``min_pixels``)
+    from a stand point in front of the open receptacle: no method could find or learn of it
+    otherwise (small fruit at the back of a low fridge shelf)."""
 
 
 def episode_seed(split: str, seed: int, index: int, attempt: int = 0) -> int:
@@ -122,6 +128,7 @@ class _Attempt:
                       if s.enclosed or s.z <= CAMERA_HEIGHT_M - EYE_LEVEL_MARGIN_M]
         self.vis_cfg = VisibilityConfig(width=split.visibility_px, height=split.visibility_px)
         self.static = scene_boxes(self._stub_spec(()))
+        self._static_opened: dict[str, np.ndarray] = {}
 
     def _stub_spec(self, objects, start=None) -> EpisodeSpec:
         return EpisodeSpec(
@@ -226,8 +233,9 @@ class _Attempt:
                     out.append((s, w))
         return out
 
-    def _sample_on(self, slot, size, occ_list, rng, points=None, tries=25):
-        """A free (x, y) for ``size`` on ``slot`` (optionally among ``points``) or None."""
+    def _sample_on(self, slot, size, occ_list, rng, points=None, tries=25, findable_size=None):
+        """A free (x, y) for ``size`` on ``slot`` (optionally among ``points``) or None; behind
+        doors also findable for an object of ``findable_size`` (default ``size``)."""
         rec = slot.receptacle
         x0, y0, x1, y1 = surface_rect(rec, slot.surface)
         for _ in range(tries):
@@ -238,9 +246,23 @@ class _Attempt:
             if not _fits(slot, size, x, y):
                 continue
             r = footprint_rect(x, y, rec.pose.yaw, size)
-            if all(not occ.hits(slot.key, r) for occ in occ_list):
+            if all(not occ.hits(slot.key, r) for occ in occ_list) and self._findable(slot, findable_size or size, x, y):
                 return float(x), float(y)
         return None
+
+    def _findable(self, slot: SurfaceSlot, size, x: float, y: float) -> bool:
+        """Whether a look into the opened receptacle would see an object put there (places
+        behind doors only: open tops are checked by the visibility labels, an opened drawer is
+        looked into from above)."""
+        sf = slot.surface
+        if not (sf.enclosed and sf.link == "body"):
+            return True
+        rid = slot.receptacle.id
+        if rid not in self._static_opened:
+            self._static_opened[rid] = scene_boxes(self._stub_spec(()), opened=rid)
+        px = open_view_pixels(slot.receptacle, (x, y, sf.z + size[2] / 2), size, self._static_opened[rid],
+                              cfg=self.vis_cfg)
+        return px >= self.cfg.findable_px
 
     def build(self) -> EpisodeSpec:
         sp = self.split
@@ -323,7 +345,8 @@ class _Attempt:
                 elif kind == "po" and slot.key in vis_points:
                     continue
                 big = tuple(max(a, b) for a, b in zip(size, partner_size or size))
-                xy = self._sample_on(slot, big, [goal_occ, cur_occ], rng, pts)
+                small = tuple(min(a, b) for a, b in zip(size, partner_size or size))
+                xy = self._sample_on(slot, big, [goal_occ, cur_occ], rng, pts, findable_size=small)
                 if xy is not None:
                     return slot, _placement(slot, size, *xy)
             return None
@@ -426,7 +449,7 @@ class _Attempt:
                 if quota[kind] <= 0 or slot.receptacle.id == goals[b][1].receptacle_id:
                     continue
                 x, y = gp.position[:2]
-                if not _fits(slot, sizes[b], x, y):
+                if not (_fits(slot, sizes[b], x, y) and self._findable(slot, sizes[b], x, y)):
                     continue
                 r = footprint_rect(x, y, slot.receptacle.pose.yaw, sizes[b])
                 if cur_occ.hits(slot.key, r) or goal_occ.hits(slot.key, r, ignore=(v,)):

@@ -24,13 +24,14 @@ from typing import Literal
 import numpy as np
 
 from .agent_model import CAMERA_FOV_RAD, CAMERA_NEAR_M, camera_pose
-from .episode import EpisodeSpec, ObjectSpec, Placement, Pose2D
+from .episode import EpisodeSpec, ObjectSpec, Placement, Pose2D, ReceptacleSpec
 from .furniture import build_furniture
 from .object_catalog import object_category
 from .receptacle_catalog import receptacle_category
 from .walls import wall_segments
 
-__all__ = ["ObjectVisibility", "VisibilityConfig", "object_visibility", "scene_boxes"]
+__all__ = ["OPEN_LOOK_DISTANCES_M", "ObjectVisibility", "VisibilityConfig", "object_visibility", "open_view_pixels",
+           "scene_boxes"]
 
 Label = Literal["visible", "hidden", "ambiguous"]
 
@@ -87,8 +88,10 @@ def _object_boxes(o: ObjectSpec, pl: Placement, inner: bool) -> np.ndarray:
     return _aabb(center, (sx / 2, sy / 2, sz / 2), pl.yaw)
 
 
-def scene_boxes(spec: EpisodeSpec) -> np.ndarray:
-    """(M, 6) AABBs of walls and every receptacle part with all joints closed."""
+def scene_boxes(spec: EpisodeSpec, opened: str | None = None) -> np.ndarray:
+    """(M, 6) AABBs of walls and every receptacle part with all joints closed; with ``opened``
+    (a receptacle id) that receptacle's moving parts (doors, drawers) are left out, as when they
+    are swung or slid out of the way."""
     boxes = []
     t, h = spec.layout.wall_thickness, spec.layout.wall_height
     for seg in wall_segments(spec.layout):
@@ -99,7 +102,9 @@ def scene_boxes(spec: EpisodeSpec) -> np.ndarray:
     for rec in spec.receptacles:
         cat = receptacle_category(rec.category)
         model = build_furniture(cat.kind, rec.size, **cat.params)
-        for parts in model.links.values():
+        for link, parts in model.links.items():
+            if rec.id == opened and link != "body":
+                continue
             for p in parts:
                 wx, wy = rec.pose.transform(p.center[0], p.center[1])
                 boxes.append(_aabb((wx, wy, p.center[2]), p.half, rec.pose.yaw))
@@ -224,3 +229,37 @@ def object_visibility(spec: EpisodeSpec, phase: Literal["current", "goal"] = "cu
         label: Label = "ambiguous" if any_seen else "hidden"
         out[o.id] = ObjectVisibility(o.id, label, frac, est_px)
     return out
+
+
+OPEN_LOOK_DISTANCES_M = (0.75, 1.3)
+"""Stand distances in front of an open receptacle from which the explorer and the search skill
+look into it (:func:`mopor_maniskill.skills.explore.look_into`)."""
+
+
+def open_view_pixels(rec: ReceptacleSpec, xyz, size, static_opened: np.ndarray,
+                     distances=OPEN_LOOK_DISTANCES_M, cfg: VisibilityConfig = VisibilityConfig()) -> float:
+    """Estimated visible area (pixels, best over the stand points) of a box of ``size`` centred
+    at ``xyz`` inside ``rec`` with its doors open, seen from ``distances`` in front of the
+    receptacle facing its centre. ``static_opened``: :func:`scene_boxes` with ``opened=rec.id``
+    (other objects are not occluders here). 0 when under ``cfg.min_fraction`` of the box's
+    sample points are seen from every stand point: such a place cannot be checked by looking."""
+    box = _aabb(tuple(xyz), (size[0] / 2 * 0.9, size[1] / 2 * 0.9, size[2] / 2 * 0.9), rec.pose.yaw)
+    pts = _box_face_points(box, 5, include_bottom=False)
+    f = (cfg.height / 2) / math.tan(CAMERA_FOV_RAD / 2)
+    extent = float(np.sqrt(size[0] * size[2] + size[1] * size[2]) / 1.4)
+    best = 0.0
+    for d in distances:
+        bx, by = rec.pose.transform(0.0, -(rec.size[1] / 2 + d))
+        pose = Pose2D(bx, by, math.atan2(xyz[1] - by, xyz[0] - bx))
+        cam_pos, cam_R = camera_pose(pose)
+        u, v, depth, ok = _project(pts, cam_pos, cam_R, cfg, cfg.border_px)
+        if not ok.any():
+            continue
+        seen = np.zeros(len(pts), dtype=bool)
+        seen[np.flatnonzero(ok)[~_rays_blocked(cam_pos, pts[ok], static_opened)]] = True
+        frac = float(seen.mean())
+        if frac < cfg.min_fraction:
+            continue
+        dist = float(np.linalg.norm(np.asarray(xyz, dtype=float) - cam_pos))
+        best = max(best, frac * (f * extent / max(dist, 1e-3)) ** 2)
+    return best

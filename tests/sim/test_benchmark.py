@@ -48,3 +48,49 @@ def test_generated_objects_rest_in_both_phases(envs):
     spec = generate_episode("multi-10-fo", 21, 0)
     env = _env(envs, 128, spec)
     assert check_physics(spec, spec.episode_id, env) == []
+
+
+@pytest.mark.parametrize("split,seed,index", [("multi-10-fo", 0, 3), ("multi-20-po", 0, 2)])
+def test_objects_behind_doors_render_when_the_receptacle_is_open(envs, split, seed, index):
+    """Before mopor-gen/4 these episodes hid a lemon / a plum at the back of a low fridge shelf,
+    1-4 px from every stand point even with the door open, so no method could ever know of it."""
+    import math
+
+    import numpy as np
+    import torch
+
+    from mopor_maniskill.core.visibility import OPEN_LOOK_DISTANCES_M
+    from mopor_maniskill.skills.scene import open_stand_distance
+
+    spec = generate_episode(split, seed, index)
+    env = _env(envs, 128, spec)
+    u = env.unwrapped
+    checked = 0
+    for phase in ("goal", "current"):
+        for o in spec.objects:
+            pl = o.goal if phase == "goal" else o.current
+            rec = spec.receptacle(pl.receptacle_id)
+            sf = rec.surface(pl.surface_id)
+            if not (sf.enclosed and sf.link == "body"):
+                continue
+            env.reset(options={"episode": spec, "phase": phase})
+            sid = next(k for k, v in u.segment_table.items() if v.kind == "object" and v.id == o.id)
+
+            def stand(d):
+                x, y = rec.pose.transform(0.0, -(rec.size[1] / 2 + d))
+                yaw = math.atan2(pl.position[1] - y, pl.position[0] - x)
+                u.agent.robot.set_qpos(torch.tensor([[x, y, yaw]], dtype=torch.float32))
+                return np.array([x, y, yaw], dtype=np.float32)
+
+            hold = stand(open_stand_distance(rec))
+            u.set_receptacle_open(rec.id, 1.0)
+            for _ in range(60):
+                env.step(hold)
+            px = []
+            for d in OPEN_LOOK_DISTANCES_M:
+                stand(d)
+                seg = u.get_obs()["sensor_data"]["head_camera"]["segmentation"][0, ..., 0].cpu().numpy()
+                px.append(int((seg == sid).sum()))
+            assert max(px) >= 4, f"{o.id} ({phase}) in {rec.id}/{sf.id}: {px} px from {OPEN_LOOK_DISTANCES_M} m"
+            checked += 1
+    assert checked >= 3
