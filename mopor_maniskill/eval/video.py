@@ -35,7 +35,9 @@ class FrameRecorder(gym.Wrapper):
         if not self.active:
             return out
         if self._k % self.every == 0 and len(self.ego) < self.max_frames:
-            self.ego.append(np.asarray(out[0]["sensor_data"]["head_camera"]["rgb"][0].cpu().numpy()))
+            u = self.env.unwrapped
+            obs = out[0] if getattr(u, "render_sensors_on_step", True) else u.get_obs()
+            self.ego.append(np.asarray(obs["sensor_data"]["head_camera"]["rgb"][0].cpu().numpy()))
         if (self.topdown_every > 0 and self._k % self.topdown_every == 0 and len(self.top) < self.max_frames
                 and self.env.unwrapped.render_mode == "rgb_array"):
             self.top.append(np.asarray(self.env.render()[0].cpu().numpy()))

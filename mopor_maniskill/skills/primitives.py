@@ -54,12 +54,17 @@ class SkillContext:
     """State shared by the skills of one episode: env, navigation map, perception, trajectory.
 
     ``perceivers`` are fed every processed view (e.g. one gt and one rgbd pipeline at once);
-    ``watch`` (gt, no noise) decides what a SkillResult reports as seen.
+    ``watch`` (gt, no noise) decides what a SkillResult reports as seen. Unless
+    ``render_every_step``, the context switches the env's ``render_sensors_on_step`` off and
+    renders a frame only for a view it processes (the same frames, several times faster).
     """
 
     def __init__(self, env, grid: M2D | None = None, perceivers: Sequence[Perceiver] = (),
-                 render_every_m: float = 0.5, record_trajectory: bool = False):
+                 render_every_m: float = 0.5, record_trajectory: bool = False,
+                 render_every_step: bool = False):
         self.env = env
+        if hasattr(env.unwrapped, "render_sensors_on_step"):
+            env.unwrapped.render_sensors_on_step = bool(render_every_step)
         self.spec: EpisodeSpec = env.unwrapped.episode_spec
         self.grid = grid if grid is not None else M2D.from_episode(self.spec)
         self.geodesics = self.grid.geodesics
@@ -84,9 +89,15 @@ class SkillContext:
         return ({d.instance_id for d in seen if d.kind == "object"},
                 {d.instance_id for d in seen if d.kind == "receptacle"})
 
+    @property
+    def step_frames_current(self) -> bool:
+        """Whether an observation ``env.step`` returns holds a frame rendered at that step."""
+        return bool(getattr(self.env.unwrapped, "render_sensors_on_step", True))
+
     def current_obs(self):
+        """An observation rendered in the current state (the last step's, when it rendered)."""
         if self.last_obs is None:
-            self.last_obs = motion.hold(self.env, 1)
+            self.last_obs = self.env.unwrapped.get_obs() if not self.step_frames_current else motion.hold(self.env, 1)
         return self.last_obs
 
 
@@ -104,7 +115,8 @@ class _Tracker:
         self.steps = 0
 
     def on_step(self, obs) -> None:
-        self.ctx.last_obs = obs
+        # a step that did not render leaves the next view to render the current state
+        self.ctx.last_obs = obs if self.ctx.step_frames_current else None
         self.steps += 1
         p = motion.base_pose(self.ctx.env)
         if self.ctx.record_trajectory:
@@ -113,7 +125,7 @@ class _Tracker:
         self._last = p[:2]
         if self._since >= self.ctx.render_every_m:
             self._since = 0.0
-            self.view(obs)
+            self.view()
 
     def view(self, obs=None) -> None:
         obs = self.ctx.current_obs() if obs is None else obs

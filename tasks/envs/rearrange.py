@@ -81,6 +81,14 @@ class MoPORRearrangeEnv(BaseEnv):
         self._held: str | None = None
         self.scene_builder: ApartmentSceneBuilder | None = None
         self.segment_table: dict[int, SegmentInfo] = {}
+        #: When False, ``step()`` does not render the cameras: its observation carries the
+        #: ``sensor_param`` and ``sensor_data`` of the last rendered frame (agent state and extras
+        #: stay current), while ``reset()`` and ``get_obs()`` always render. A camera frame costs
+        #: ~5 ms on lavapipe against ~1 ms of physics, so the skills switch it off and render only
+        #: the frames perception processes (:class:`~mopor_maniskill.skills.primitives.SkillContext`).
+        self.render_sensors_on_step = True
+        self._in_step = False
+        self._last_sensor_obs: dict | None = None
         sensor_configs = dict(kwargs.pop("sensor_configs", {}) or {})
         sensor_configs.setdefault("width", int(camera_width))
         sensor_configs.setdefault("height", int(camera_height))
@@ -126,7 +134,21 @@ class MoPORRearrangeEnv(BaseEnv):
         self._phase = phase
         return super().reset(seed=seed, options=options)
 
+    def step(self, action):
+        self._in_step = True
+        try:
+            return super().step(action)
+        finally:
+            self._in_step = False
+
     # ------------------------------------------------------------------ ManiSkill hooks
+    def _get_obs_with_sensor_data(self, info: dict, apply_texture_transforms: bool = True) -> dict:
+        if self._in_step and not self.render_sensors_on_step and self._last_sensor_obs is not None:
+            return dict(agent=self._get_obs_agent(), extra=self._get_obs_extra(info), **self._last_sensor_obs)
+        obs = super()._get_obs_with_sensor_data(info, apply_texture_transforms)
+        self._last_sensor_obs = dict(sensor_param=obs["sensor_param"], sensor_data=obs["sensor_data"])
+        return obs
+
     def _load_agent(self, options: dict):
         # the base sits at the world origin; its virtual joints carry it to the start pose
         super()._load_agent(options, sapien.Pose(p=[0, 0, 0]))
@@ -135,6 +157,7 @@ class MoPORRearrangeEnv(BaseEnv):
         self.scene_builder = ApartmentSceneBuilder(self, self._spec, self.asset_tier)
         self.scene_builder.build()
         self._held = None
+        self._last_sensor_obs = None
 
     def _after_reconfigure(self, options):
         super()._after_reconfigure(options)

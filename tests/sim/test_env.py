@@ -131,6 +131,31 @@ def test_object_in_closed_cabinet_hidden_until_door_opens(env, spec):
     assert np.all(u.receptacle_qpos(rid) > 1.0)
 
 
+def test_steps_without_camera_render_return_the_last_frame_until_get_obs(env, spec):
+    """render_sensors_on_step=False: step() keeps the last rendered frame (and its camera pose),
+    the base pose in the observation stays current, get_obs() renders the present view."""
+    u = env.unwrapped
+    env.reset()
+    obs0 = _look_at(env, spec, spec.receptacles[0].id)
+    u.render_sensors_on_step = False
+    try:
+        x, y, yaw = u.agent.robot.get_qpos()[0, :3].tolist()
+        u.agent.robot.set_qpos(torch.tensor([[x, y, yaw + 1.5]], dtype=torch.float32))
+        obs1, *_ = env.step(np.zeros(3, dtype=np.float32))
+        assert torch.equal(_cam(obs1)["rgb"], _cam(obs0)["rgb"])
+        assert torch.equal(obs1["sensor_param"]["head_camera"]["cam2world_gl"],
+                           obs0["sensor_param"]["head_camera"]["cam2world_gl"])
+        assert abs(float(obs1["extra"]["base_pose"][0, 2]) - (yaw + 1.5)) < 0.05
+        fresh = u.get_obs()
+        assert not torch.equal(_cam(fresh)["rgb"], _cam(obs0)["rgb"])
+        assert not torch.equal(fresh["sensor_param"]["head_camera"]["cam2world_gl"],
+                               obs0["sensor_param"]["head_camera"]["cam2world_gl"])
+    finally:
+        u.render_sensors_on_step = True
+    obs2, *_ = env.step(np.zeros(3, dtype=np.float32))
+    assert torch.equal(_cam(obs2)["rgb"], _cam(u.get_obs())["rgb"])
+
+
 def test_doors_open_outward_and_drawers_slide_out(env, spec):
     env.reset()
     u = env.unwrapped
