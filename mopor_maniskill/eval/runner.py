@@ -124,13 +124,13 @@ def _uodm():
     return _UODM
 
 
-def _planner(name: str, spec: EpisodeSpec, metric):
+def _planner(name: str, spec: EpisodeSpec, metric, route_cost=None):
     from mopor_maniskill.policies.planner.registry import make_planner
 
     if name == "oracle":
         from mopor_maniskill.policies.planner.episode_mdp import mdp_from_episode
 
-        return make_planner("oracle", mdp=mdp_from_episode(spec, metric, seed=0))
+        return make_planner("oracle", mdp=mdp_from_episode(spec, metric, seed=0), route_cost=route_cost)
     if name not in _PLANNERS:  # stateless between episodes: load the network once per process
         _PLANNERS[name] = make_planner(name)
     return _PLANNERS[name]
@@ -418,9 +418,12 @@ class EpisodeRunner:
             if self.method.planner == "oracle":
                 from mopor_maniskill.skills.scene import StandPointMetric
 
-                # planned with the metres the skills drive (stand point to stand point)
+                # planned with the metres the skills drive (stand point to stand point), the
+                # order then refined for the stands the skills really take one after another
                 stand_metric = StandPointMetric(self.spec, self.grid.geodesics, self.metric)
-                self._planner = _OracleQueue(_planner("oracle", self.spec, stand_metric))
+                start = (self.spec.agent_start.x, self.spec.agent_start.y)
+                self._planner = _OracleQueue(_planner("oracle", self.spec, stand_metric,
+                                                      route_cost=lambda legs: stand_metric.route_m(start, legs)))
             else:
                 self._planner = _planner(self.method.planner, self.spec, self.metric)
             self._planner.reset(self.seed)
@@ -654,8 +657,13 @@ def _where(exc: BaseException) -> str:
 
 
 class _OracleQueue:
-    """The oracle's optimal order; objects already done are skipped; anything left after the
-    queue (a failed skill) goes nearest-first."""
+    """The oracle's optimal order, executed against the runtime state.
+
+    Objects already done are dropped. An entry whose plan and runtime disagree (the plan sends
+    an object home, but the runtime collision check still finds its goal taken) waits while the
+    next entry that fits goes first: buffering it instead would add a leg the plan never paid
+    for. When no entry fits, the first actionable one goes as the runtime says, then nearest-first.
+    """
 
     name = "oracle"
 
@@ -670,22 +678,23 @@ class _OracleQueue:
         self.fallback = NearestPlanner()
 
     def act(self, state: PlanningState) -> Action:
-        while self.queue:
-            a = self.queue[0]
-            try:
-                o = state.object(a.object_id)
-            except KeyError:
-                self.queue.pop(0)
-                continue
-            if o.done:
-                self.queue.pop(0)
-                continue
+        ids = {o.object_id for o in state.objects}
+        self.queue = [a for a in self.queue if a.object_id in ids and not state.object(a.object_id).done]
+        for k, a in enumerate(self.queue):
+            o = state.object(a.object_id)
             if not o.actionable:
-                break
-            self.queue.pop(0)
+                continue
             if a.target == "buffer" and not o.buffer:
+                self.queue.pop(k)
                 return PickPlace(a.object_id, "buffer")
-            return state.action_for(a.object_id)
+            action = state.action_for(a.object_id)
+            if isinstance(action, PickPlace) and action.target == a.target:
+                self.queue.pop(k)
+                return action
+        for k, a in enumerate(self.queue):
+            if state.object(a.object_id).actionable:
+                self.queue.pop(k)
+                return state.action_for(a.object_id)
         return self.fallback.act(state)
 
 

@@ -200,3 +200,18 @@ class StandPointMetric:
 
     def __call__(self, a, b) -> float:
         return min(self.base(s, t) for s in self.stands(a) for t in self.stands(b))
+
+    def route_m(self, start, legs) -> float:
+        """Metres the skills drive for pick-place ``legs`` ``[(source xy, target xy), ...]`` in
+        order from ``start``: each pick and each place stands at the stand point nearest to where
+        the base comes from, as the skills choose at run time. Summing :meth:`__call__` per leg
+        is a lower bound only, since it may leave a receptacle from another side than it arrived
+        at; this follows the base (door back-offs and physics are not modelled)."""
+        pos = (float(start[0]), float(start[1]))
+        total = 0.0
+        for src, dst in legs:
+            s = min(self.stands(src), key=lambda p: self.base(pos, p))
+            t = min(self.stands(dst), key=lambda p: self.base(s, p))
+            total += self.base(pos, s) + self.base(s, t)
+            pos = t
+        return total

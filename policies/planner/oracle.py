@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import itertools
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -214,6 +214,49 @@ def solve(problem: ChainProblem, time_limit_s: float = 2.0) -> tuple[float, list
     return ortools_atsp(problem, time_limit_s)
 
 
+def refine_order(order, cost, preds=(), time_limit_s: float = 5.0, max_segment: int = 3) -> tuple[float, list[int]]:
+    """Or-opt local search of a chain order under any order ``cost`` (a callable on a list of
+    chain indices): move a run of up to ``max_segment`` chains, forwards or reversed, elsewhere
+    while that lowers the cost and every chain still follows its ``preds`` (bitmasks), until no
+    move helps or ``time_limit_s`` runs out. Returns (cost, order); never worse than ``order``."""
+    order = list(order)
+    preds = tuple(preds) or (0,) * len(order)
+
+    def feasible(o) -> bool:
+        done = 0
+        for j in o:
+            if preds[j] & ~done:
+                return False
+            done |= 1 << j
+        return True
+
+    best = float(cost(order))
+    t_end = time.perf_counter() + time_limit_s
+    improved = True
+    while improved and time.perf_counter() < t_end:
+        improved = False
+        n = len(order)
+        for i, length in itertools.product(range(n), range(1, max_segment + 1)):
+            if i + length > n or time.perf_counter() >= t_end:
+                continue
+            seg, rest = order[i:i + length], order[:i] + order[i + length:]
+            for k in range(len(rest) + 1):
+                if k == i:
+                    continue
+                for sg in ((seg, seg[::-1]) if length > 1 else (seg,)):
+                    cand = rest[:k] + sg + rest[k:]
+                    if feasible(cand):
+                        c = float(cost(cand))
+                        if c < best - 1e-6:
+                            best, order, improved = c, cand, True
+                            break
+                if improved:
+                    break
+            if improved:
+                break
+    return best, order
+
+
 # ------------------------------------------------------------------------- oracle on an MDP
 @dataclass(frozen=True)
 class OracleSolution:
@@ -225,6 +268,8 @@ class OracleSolution:
     order: list[int]
     exact: bool
     solve_s: float
+    preds: tuple[int, ...] = ()
+    """Per chain (index into ``chains``), a bitmask of the chains that must come before it."""
 
 
 def oracle_solution(mdp, time_limit_s: float = 2.0) -> OracleSolution:
@@ -277,7 +322,7 @@ def oracle_solution(mdp, time_limit_s: float = 2.0) -> OracleSolution:
     problem = chain_problem(mdp.agent_start, chains, mdp.metric, preds)
     ttl, order = solve(problem, time_limit_s)
     return OracleSolution(ttl, assignment_lower_bound(problem), chains, order,
-                          exact=problem.n <= HELD_KARP_MAX, solve_s=time.perf_counter() - t0)
+                          exact=problem.n <= HELD_KARP_MAX, solve_s=time.perf_counter() - t0, preds=problem.preds)
 
 
 class OraclePlanner:
@@ -285,13 +330,35 @@ class OraclePlanner:
 
     name = "oracle"
 
-    def __init__(self, mdp, time_limit_s: float = 2.0):
+    def __init__(self, mdp, time_limit_s: float = 2.0, route_cost=None, refine_time_s: float = 5.0):
+        """``route_cost(legs)``, where given: the metres an executor really drives for pick-place
+        legs ``[(src, dst), ...]`` in that order (e.g. with the stand points its skills pick at
+        run time); the optimal order under ``mdp.metric`` is then refined under it
+        (:func:`refine_order`), since a metric between points cannot say where the agent stands
+        after each leg."""
         self.mdp = mdp
         self.time_limit_s = time_limit_s
+        self.route_cost = route_cost
+        self.refine_time_s = refine_time_s
+        self.route_m: tuple[float, float] | None = None
+        """(route cost of the metric-optimal order, of the refined order), when refined."""
         self._queue: list[PickPlace] = []
 
     def reset(self, seed: int | None = None) -> None:
         sol = oracle_solution(self.mdp, self.time_limit_s)
+        if self.route_cost is not None and sol.chains:
+            def cost(order):
+                return self.route_cost([(sol.chains[j].src, sol.chains[j].dst) for j in order])
+
+            before = float(cost(sol.order))
+            after, order = refine_order(sol.order, cost, sol.preds, self.refine_time_s)
+            self.route_m = (before, after)
+            m, pos, ttl = self.mdp.metric, tuple(self.mdp.agent_start), 0.0
+            for j in order:  # the refined order's cost under the metric, as ttl_m means
+                c = sol.chains[j]
+                ttl += m(pos, c.src) + m(c.src, c.dst)
+                pos = c.dst
+            sol = replace(sol, order=order, ttl_m=float(ttl))
         self.solution = sol
         self.plan: tuple[PickPlace, ...] = tuple(
             PickPlace(self.mdp.object_ids[sol.chains[j].object_index], "buffer" if sol.chains[j].to_buffer else "goal")

@@ -47,11 +47,11 @@ def _dsg_cql_lookahead(checkpoint=None, **_):
     return QBeamPlanner(checkpoint=checkpoint)
 
 
-def _oracle(mdp=None, **_):
+def _oracle(mdp=None, route_cost=None, **_):
     from .oracle import OraclePlanner
     if mdp is None:
         raise RegistryError("planner 'oracle' is privileged: pass mdp=<RearrangementMDP>")
-    return OraclePlanner(mdp)
+    return OraclePlanner(mdp, route_cost=route_cost)
 
 
 def _simple(cls_name: str) -> PlannerFactory:

@@ -43,3 +43,24 @@ def test_oracle_plans_less_travel_with_stand_points_than_with_centres():
     centre = oracle_solution(mdp_from_episode(spec, base, seed=0), 2.0)
     stand = oracle_solution(mdp_from_episode(spec, StandPointMetric(spec, grid.geodesics, base), seed=0), 2.0)
     assert stand.ttl_m < centre.ttl_m
+
+
+def test_oracle_order_is_refined_for_the_stands_the_skills_take_in_turn():
+    from mopor_maniskill.policies.planner.episode_mdp import mdp_from_episode
+    from mopor_maniskill.policies.planner.oracle import OraclePlanner
+
+    spec = generate_episode("multi-10-po", 0, 3)
+    grid = M2D.from_episode(spec)
+    base = GeodesicDistance(grid)
+    m = StandPointMetric(spec, grid.geodesics, base)
+    start = (spec.agent_start.x, spec.agent_start.y)
+    plain = OraclePlanner(mdp_from_episode(spec, m, seed=0))
+    plain.reset(0)
+    refined = OraclePlanner(mdp_from_episode(spec, m, seed=0), route_cost=lambda legs: m.route_m(start, legs))
+    refined.reset(0)
+    legs = [(c.src, c.dst) for c in (plain.solution.chains[j] for j in plain.solution.order)]
+    # per-leg minima of the metric may leave a receptacle from another side than they reached it
+    assert m.route_m(start, legs) >= plain.solution.ttl_m - 1e-6
+    before, after = refined.route_m
+    assert before == m.route_m(start, legs) and after < before  # 67.5 -> 66.2 m
+    assert {a.object_id for a in refined.plan} == {a.object_id for a in plain.plan}

@@ -67,3 +67,20 @@ def test_oracle_planner_executes_its_plan():
     planner = OraclePlanner(mdp)
     r = run_episode(mdp, planner)
     assert r["success"] and r["ttl_m"] == pytest.approx(planner.solution.ttl_m)
+
+
+def test_refine_order_improves_an_order_cost_and_keeps_precedences():
+    from mopor_maniskill.policies.planner.oracle import refine_order
+
+    target = [4, 3, 2, 1, 0]
+
+    def cost(order):  # displacement from the target order: no pairwise metric can express it
+        return sum(abs(order.index(j) - target.index(j)) for j in range(5))
+
+    preds = (0, 1 << 0, 0, 0, 0)  # chain 1 only after chain 0
+    best, order = refine_order([0, 1, 2, 3, 4], cost, preds, time_limit_s=5.0)
+    assert sorted(order) == [0, 1, 2, 3, 4]
+    assert order.index(0) < order.index(1)
+    assert best == cost(order) < cost([0, 1, 2, 3, 4])
+    # without precedences it reaches the target
+    assert refine_order([0, 1, 2, 3, 4], cost, (), time_limit_s=5.0) == (0.0, target)

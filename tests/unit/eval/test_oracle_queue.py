@@ -1,0 +1,51 @@
+"""The oracle's executor: its planned order against the runtime state."""
+
+from __future__ import annotations
+
+from mopor_maniskill.core.planning import ObjectState, PickPlace, PlanningState
+from mopor_maniskill.eval.runner import _OracleQueue
+
+
+class _Plan:
+    def __init__(self, plan):
+        self.plan = tuple(plan)
+
+    def reset(self, seed=None):
+        pass
+
+
+def _obj(oid, x, buffer=False, done=False, blocked=False):
+    return ObjectState(oid, "thing", (x, 0.0), (x, 1.0), buffer=buffer, done=done, blocked=blocked)
+
+
+def _queue(*plan):
+    q = _OracleQueue(_Plan(plan))
+    q.reset(0)
+    return q
+
+
+def test_an_entry_whose_goal_is_still_taken_waits_for_the_next_that_fits():
+    q = _queue(PickPlace("a", "goal"), PickPlace("b", "goal"))
+    # the runtime collision check finds a's goal taken (it would go to a buffer): b goes first
+    s1 = PlanningState((0.0, 0.0), (_obj("a", 1.0, buffer=True), _obj("b", 2.0)))
+    assert q.act(s1) == PickPlace("b", "goal")
+    s2 = PlanningState((0.0, 0.0), (_obj("a", 1.0), _obj("b", 2.0, done=True)))
+    assert q.act(s2) == PickPlace("a", "goal")
+
+
+def test_planned_buffer_moves_and_done_objects():
+    q = _queue(PickPlace("a", "goal"), PickPlace("b", "buffer"), PickPlace("c", "goal"), PickPlace("b", "goal"))
+    s = PlanningState((0.0, 0.0), (_obj("a", 1.0, done=True), _obj("b", 2.0), _obj("c", 3.0)))
+    assert q.act(s) == PickPlace("b", "buffer")  # a is done: dropped; b's planned buffer leg
+    s = PlanningState((0.0, 0.0), (_obj("a", 1.0, done=True), _obj("b", 2.0), _obj("c", 3.0)))
+    assert q.act(s) == PickPlace("c", "goal")
+    assert q.act(s) == PickPlace("b", "goal")
+
+
+def test_when_no_entry_fits_the_runtime_decides():
+    q = _queue(PickPlace("a", "goal"), PickPlace("b", "goal"))
+    s = PlanningState((0.0, 0.0), (_obj("a", 1.0, buffer=True), _obj("b", 2.0, blocked=True)))
+    assert q.act(s) == PickPlace("a", "buffer")
+    # nothing left in the plan: nearest first
+    s = PlanningState((0.0, 0.0), (_obj("a", 1.0, done=True), _obj("b", 2.0)))
+    assert q.act(s) == PickPlace("b", "goal")
