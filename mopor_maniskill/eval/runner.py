@@ -172,6 +172,7 @@ class EpisodeRunner:
         self._scores: dict[str, dict[str, float]] = {}
         self._random_order: dict[str, list[str]] = {}
         self._tried: dict[str, set[str]] = {}
+        self._failed_carries: dict[str, int] = {}
         self._searched: set[str] = set()
         self._abandoned: set[str] = set()
         self._viewpoints: list[tuple[float, float]] = []
@@ -501,6 +502,9 @@ class EpisodeRunner:
             self._in_buffer.add(oid)
         else:
             self._in_buffer.discard(oid)
+        self._failed_carries[oid] = self._failed_carries.get(oid, 0) + 1 if reason else 0
+        if reason and 0 < self.config.max_failed_carries <= self._failed_carries[oid]:
+            self._abandoned.add(oid)
         found = self._after_move(oid, ok=not reason, placed_at=None if reason else np.asarray(goal_fn(), float),
                                  at_goal=target == "goal")
         return StepRecord(index, kind if target == "goal" else "buffer", oid, target, not reason, reason,

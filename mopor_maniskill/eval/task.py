@@ -29,6 +29,10 @@ class EvalConfig:
     """An unseen object is given up after this many failed searches for it (its row then fails);
     0: only once every receptacle of the apartment has been searched for it. The step limit
     still bounds the episode."""
+    max_failed_carries: int = 3
+    """A known object is given up (its row then fails) after this many pick-places of it failed
+    in a row, e.g. when a door in the way cannot be opened; 0: never (the step limit still ends
+    the episode, after the same step repeated until then)."""
     miss_rate: float = 0.0
     """rgbd perception: per-frame detection miss rate (stand-in for a learned detector)."""
     confusion_rate: float = 0.0
