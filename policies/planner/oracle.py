@@ -272,11 +272,17 @@ class OracleSolution:
     """Per chain (index into ``chains``), a bitmask of the chains that must come before it."""
 
 
+SWAP_CHOICES_MAX = 16
+"""Up to this many (which member of each swap pair is buffered) combinations are all solved
+exactly when the problem is small enough for Held-Karp; beyond, the cheaper-detour member."""
+
+
 def oracle_solution(mdp, time_limit_s: float = 2.0) -> OracleSolution:
     """Optimal order for ``mdp`` from its start, knowing every object's true position.
 
-    Swap pairs: the member with the cheaper buffer detour goes to its buffer first. Blockers
-    are moved before the objects they block.
+    Swap pairs: one member goes to its buffer first. Which one is part of the optimum when the
+    chains fit Held-Karp (every combination up to :data:`SWAP_CHOICES_MAX` is solved); else the
+    member with the cheaper buffer detour. Blockers are moved before the objects they block.
     """
     t0 = time.perf_counter()
     pos, goals = mdp.start_positions, mdp.goals
@@ -284,43 +290,54 @@ def oracle_solution(mdp, time_limit_s: float = 2.0) -> OracleSolution:
     done = np.hypot(*(pos - goals).T) <= mdp.done_tol_m
     d = np.sqrt(((pos[None, :, :] - goals[:, None, :]) ** 2).sum(-1))
     occ = (d < mdp.block_radius[:, None]) & ~np.eye(n, dtype=bool) & ~done[None, :] & ~done[:, None]
-    chains: list[Chain] = []
-    index_of: dict[int, int] = {}
-    home_of: dict[int, int] = {}
-    for i in range(n):
-        if done[i]:
-            continue
-        index_of[i] = len(chains)
-        chains.append(Chain(i, tuple(pos[i]), tuple(goals[i])))
-        home_of[i] = index_of[i]
-    preds: list[set[int]] = [set() for _ in chains]
-    handled = set()
+    active = [i for i in range(n) if not done[i]]
+    index_of = {i: k for k, i in enumerate(active)}
+    pairs: list[tuple[int, int]] = []
+    before: list[tuple[int, int]] = []  # (k, i): k leaves i's goal first
     for i in range(n):
         for k in np.flatnonzero(occ[i]):
             k = int(k)
-            if occ[k, i] and (k, i) not in handled:  # swap pair
-                handled.add((i, k))
-                handled.add((k, i))
-                detour = []
-                for a in (i, k):
-                    buf = mdp.buffer_pos.get(a)
-                    if buf is None:
-                        buf = np.array(mdp.buffer_provider(a, goals[a], np.concatenate([np.delete(pos, a, 0), goals])))
-                    extra = (mdp.metric(tuple(pos[a]), tuple(buf)) + mdp.metric(tuple(buf), tuple(goals[a]))
-                             - mdp.metric(tuple(pos[a]), tuple(goals[a])))
-                    detour.append((extra, a, buf))
-                _, a, buf = min(detour, key=lambda t: t[0])
-                b = k if a == i else i
-                first = index_of[a]
-                chains[first] = Chain(a, tuple(pos[a]), tuple(buf), to_buffer=True)
-                home_of[a] = len(chains)
-                chains.append(Chain(a, tuple(buf), tuple(goals[a])))
-                preds.append({first, index_of[b]})
-                preds[index_of[b]].add(first)
-            elif not occ[k, i]:
-                preds[index_of[i]].add(index_of[k])  # k leaves i's goal first
-    problem = chain_problem(mdp.agent_start, chains, mdp.metric, preds)
-    ttl, order = solve(problem, time_limit_s)
+            if occ[k, i]:
+                if (k, i) not in pairs:
+                    pairs.append((i, k))
+            else:
+                before.append((k, i))
+    buffers: dict[int, tuple[float, float]] = {}
+    detour: dict[int, float] = {}
+    for a in {x for p in pairs for x in p}:
+        buf = mdp.buffer_pos.get(a)
+        if buf is None:
+            buf = np.array(mdp.buffer_provider(a, goals[a], np.concatenate([np.delete(pos, a, 0), goals])))
+        buffers[a] = tuple(buf)
+        detour[a] = (mdp.metric(tuple(pos[a]), tuple(buf)) + mdp.metric(tuple(buf), tuple(goals[a]))
+                     - mdp.metric(tuple(pos[a]), tuple(goals[a])))
+
+    def build(first_of_pair):
+        chains = [Chain(i, tuple(pos[i]), tuple(goals[i])) for i in active]
+        preds: list[set[int]] = [set() for _ in chains]
+        for (i, k), a in zip(pairs, first_of_pair):
+            b = k if a == i else i
+            first = index_of[a]
+            chains[first] = Chain(a, tuple(pos[a]), buffers[a], to_buffer=True)
+            chains.append(Chain(a, buffers[a], tuple(goals[a])))
+            preds.append({first, index_of[b]})
+            preds[index_of[b]].add(first)
+        for k, i in before:
+            preds[index_of[i]].add(index_of[k])
+        return chains, chain_problem(mdp.agent_start, chains, mdp.metric, preds)
+
+    default = [min(p, key=lambda a: detour[a]) for p in pairs]
+    chains, problem = build(default)
+    choices = [default]
+    if problem.n <= HELD_KARP_MAX and 2 ** len(pairs) <= SWAP_CHOICES_MAX:
+        choices = [list(c) for c in itertools.product(*pairs)]
+    best = None
+    for choice in choices:
+        chains, problem = build(choice)
+        ttl, order = solve(problem, time_limit_s)
+        if best is None or ttl < best[0] - 1e-9:
+            best = (ttl, order, chains, problem)
+    ttl, order, chains, problem = best
     return OracleSolution(ttl, assignment_lower_bound(problem), chains, order,
                           exact=problem.n <= HELD_KARP_MAX, solve_s=time.perf_counter() - t0, preds=problem.preds)
 
