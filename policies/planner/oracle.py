@@ -334,9 +334,15 @@ def oracle_solution(mdp, time_limit_s: float = 2.0) -> OracleSolution:
     best = None
     for choice in choices:
         chains, problem = build(choice)
-        ttl, order = solve(problem, time_limit_s)
+        try:
+            ttl, order = solve(problem, time_limit_s)
+        except PlanningStateError as exc:  # this choice's precedences form a cycle
+            error = exc
+            continue
         if best is None or ttl < best[0] - 1e-9:
             best = (ttl, order, chains, problem)
+    if best is None:  # e.g. three objects each on the next one's goal: no swap pair to buffer
+        raise error
     ttl, order, chains, problem = best
     return OracleSolution(ttl, assignment_lower_bound(problem), chains, order,
                           exact=problem.n <= HELD_KARP_MAX, solve_s=time.perf_counter() - t0, preds=problem.preds)
