@@ -37,6 +37,10 @@ __all__ = [
 
 AT_GOAL_M = 0.10
 """An object whose centre is within this of its goal centre counts as done (the env's threshold)."""
+COMPLETION_MIN_DEFICIT_M = 0.01
+"""A box shorter than the object by less than this along an axis is taken as complete there."""
+COMPLETION_MIN_OFF_AXIS = 0.25
+"""See :meth:`ObjectEntry.completed_centroid`."""
 
 ObjectStatus = Literal["visible", "unseen", "done"]
 
@@ -57,7 +61,8 @@ class ObjectEntry:
     """One perceived object: an element of ``O`` (goal state) or of ``O^V`` (current view).
 
     ``centroid`` is the centre of ``box`` (world, metres); ``n_views`` how many rendered views
-    contributed to it.
+    contributed to it; ``viewpoint`` the mean camera position of those views (rgbd perception;
+    None where the box is the simulator's), see :meth:`completed_centroid`.
     """
 
     object_id: str
@@ -65,9 +70,37 @@ class ObjectEntry:
     centroid: tuple[float, float, float]
     box: Box3D
     n_views: int = 1
+    viewpoint: tuple[float, float, float] | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "centroid", _xyz(self.centroid, f"object {self.object_id}: centroid"))
+        if self.viewpoint is not None:
+            object.__setattr__(self, "viewpoint", _xyz(self.viewpoint, f"object {self.object_id}: viewpoint"))
+
+    def completed_centroid(self, extent_xy, min_off_axis: float = COMPLETION_MIN_OFF_AXIS) -> tuple[float, float, float]:
+        """The centroid of an object whose world footprint is ``extent_xy`` (x, y extents, m), given
+        that only part of it was seen.
+
+        A box fused from depth covers the visible surfaces only: an object on a shelf above the
+        camera shows its front face, and the box centre sits short of the true centre by half the
+        unseen depth (11-13 cm for a towel on a wardrobe shelf, past the 10 cm success radius).
+        Along an axis where the box is shorter than the object, the hidden part is taken to lie on
+        the side away from the viewpoint: the centre is the near face plus half the extent. An axis
+        the views looked along at a glancing angle (offset under ``min_off_axis`` of the horizontal
+        distance) gives no side and stays centred, as does every axis of a box without viewpoint.
+        """
+        c = list(self.centroid)
+        if self.viewpoint is None:
+            return tuple(c)  # type: ignore[return-value]
+        off = np.subtract(c[:2], self.viewpoint[:2])
+        dist = float(np.hypot(*off))
+        for a in (0, 1):
+            ext, want = float(self.box.size[a]), float(extent_xy[a])
+            if want - ext <= COMPLETION_MIN_DEFICIT_M or dist <= 0 or abs(off[a]) < min_off_axis * dist:
+                continue
+            lo, hi = c[a] - ext / 2, c[a] + ext / 2
+            c[a] = lo + want / 2 if off[a] > 0 else hi - want / 2
+        return tuple(float(v) for v in c)  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)

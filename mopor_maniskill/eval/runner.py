@@ -451,14 +451,17 @@ class EpisodeRunner:
         return tuple((round(x, 3), round(y, 3)) for x, y, _ in self.ctx.trajectory[k:])
 
     def _place_target(self, oid: str) -> tuple[tuple[str, str], np.ndarray, float]:
-        """Where to put ``oid`` at its goal: the perceived goal centroid, resting on its goal surface."""
+        """Where to put ``oid`` at its goal: the perceived goal centroid, completed to the object's
+        footprint where the goal views saw only part of it, resting on its goal surface."""
         o = self.spec.object(oid)
         rec = self.spec.receptacle(o.goal.receptacle_id)
         surf = rec.surface(o.goal.surface_id)
         dst = (o.goal.receptacle_id, o.goal.surface_id)
         if rec.articulated and surf.link != "body":  # drawer: the goal rides with the drawer
             return dst, self.u.goal_positions_now()[oid], o.goal.yaw
-        c = self.wm.object(oid).goal.centroid
+        cy, sy = abs(math.cos(o.goal.yaw)), abs(math.sin(o.goal.yaw))
+        extent = (cy * o.size[0] + sy * o.size[1], sy * o.size[0] + cy * o.size[1])
+        c = self.wm.object(oid).goal.completed_centroid(extent)
         z = surf.z + o.size[2] / 2
         return dst, np.array([c[0], c[1], z]), o.goal.yaw
 

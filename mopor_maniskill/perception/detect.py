@@ -82,7 +82,8 @@ class Detection:
 
     ``kind`` object / receptacle; ``instance_id`` the object or receptacle id; ``label`` the
     (possibly confused) category; ``points`` its world points (rgbd mode; None in gt mode);
-    ``box`` its simulator box (gt mode; None in rgbd mode).
+    ``box`` its simulator box (gt mode; None in rgbd mode); ``viewpoint`` the camera's world
+    position (rgbd mode), which says which sides of a partly seen instance were visible.
     """
 
     kind: str
@@ -92,6 +93,7 @@ class Detection:
     pixels: int
     points: np.ndarray | None = None
     box: Box3D | None = None
+    viewpoint: tuple[float, float, float] | None = None
 
 
 def detect(frame: CameraFrame, segment_table: Mapping[int, SegmentLabel], config: PerceptionConfig,
@@ -120,6 +122,7 @@ def detect(frame: CameraFrame, segment_table: Mapping[int, SegmentLabel], config
         info_of[key] = info
         pix[key] = pix.get(key, 0) + int(n)
     out: list[Detection] = []
+    viewpoint = tuple(float(v) for v in frame.camera_position) if config.mode == "rgbd" else None
     for key in sorted(groups):
         kind, iid = key
         if pix[key] < config.min_pixels:
@@ -141,5 +144,5 @@ def detect(frame: CameraFrame, segment_table: Mapping[int, SegmentLabel], config
         pts = backproject(frame, mask)
         if len(pts) < config.min_pixels:
             continue
-        out.append(Detection(kind, iid, label, info.room, pix[key], points=pts))
+        out.append(Detection(kind, iid, label, info.room, pix[key], points=pts, viewpoint=viewpoint))
     return out

@@ -4,7 +4,8 @@ In gt mode an instance's entry is its simulator box. In rgbd mode the world poin
 view are pooled per instance, cleaned with open3d (statistical outlier removal, then DBSCAN
 keeping the largest cluster; its radius grows with the point spacing) and boxed: the axis-aligned box of the remaining points (objects
 and furniture in these scenes are axis-aligned; only the visible surfaces contribute, so boxes
-of partly seen things are smaller than the truth). Labels are a majority vote over views, which
+of partly seen things are smaller than the truth; each object entry keeps the mean camera
+position that saw it, so a user of the box knows which side was hidden). Labels are a majority vote over views, which
 undoes occasional label confusion.
 """
 
@@ -75,6 +76,7 @@ class SceneMemory:
         self._points: dict[tuple[str, str], list[np.ndarray]] = {}
         self._n_points: dict[tuple[str, str], int] = {}
         self._views: Counter = Counter()
+        self._view_sum: dict[tuple[str, str], np.ndarray] = {}  # point-weighted sum of viewpoints
         self._cache: dict[tuple[str, str], Box3D] = {}
         self._rng = np.random.default_rng(config.seed + 7919)
         self.n_frames = 0
@@ -91,6 +93,10 @@ class SceneMemory:
             if d.points is not None and len(d.points):
                 self._points.setdefault(key, []).append(np.asarray(d.points, dtype=np.float32))
                 self._n_points[key] = self._n_points.get(key, 0) + len(d.points)
+                if d.viewpoint is not None:
+                    acc = self._view_sum.setdefault(key, np.zeros(4))
+                    acc[:3] += len(d.points) * np.asarray(d.viewpoint, dtype=np.float64)
+                    acc[3] += len(d.points)
                 if self._n_points[key] > 2 * self.config.max_points_per_instance:
                     self._thin(key)
                 self._cache.pop(key, None)
@@ -105,7 +111,8 @@ class SceneMemory:
         """Drop everything fused for one instance (e.g. an object the agent just moved: its old
         points would otherwise be fused with the new ones into one box spanning both places)."""
         key = (kind, instance_id)
-        for store in (self._labels, self._room, self._boxes, self._points, self._n_points, self._cache):
+        for store in (self._labels, self._room, self._boxes, self._points, self._n_points, self._cache,
+                      self._view_sum):
             store.pop(key, None)
         self._views.pop(key, None)
 
@@ -122,6 +129,12 @@ class SceneMemory:
             self._cache[key] = box_from_points(pts)
         return self._cache[key]
 
+    def _viewpoint(self, key) -> tuple[float, float, float] | None:
+        acc = self._view_sum.get(key)
+        if acc is None or acc[3] <= 0:
+            return None
+        return tuple(float(v) for v in acc[:3] / acc[3])
+
     def _label(self, key) -> str:
         return sorted(self._labels[key].items(), key=lambda kv: (-kv[1], kv[0]))[0][0]
 
@@ -131,7 +144,8 @@ class SceneMemory:
         for key in sorted(k for k in self._views if k[0] == "object"):
             box = self._box(key)
             if box is not None:
-                out.append(ObjectEntry(key[1], self._label(key), box.center, box, int(self._views[key])))
+                out.append(ObjectEntry(key[1], self._label(key), box.center, box, int(self._views[key]),
+                                       viewpoint=self._viewpoint(key)))
         return tuple(out)
 
     def receptacles(self) -> tuple[ReceptacleEntry, ...]:

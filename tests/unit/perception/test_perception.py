@@ -154,6 +154,36 @@ def test_rgbd_fusion_boxes_the_object_from_two_views_and_votes_labels():
     assert aabb_iou(cup.box, CUP) > 0.4
 
 
+def test_a_towel_seen_only_from_the_front_is_completed_behind_its_front_face():
+    """A towel on a shelf at eye level shows its front face only: the fused box centre is short of
+    the truth by half the towel's depth (the seed-11 multi-20-po failures); completing it to the
+    towel's footprint away from the camera recovers the centre."""
+    towel = Box3D((1.3, 0.05, 1.3), (0.28, 0.24, 0.05))
+    cfg = PerceptionConfig(mode="rgbd")
+    mem = SceneMemory(cfg)
+    for base in (Pose2D(0.0, 0.0, 0.0), Pose2D(0.0, 0.1, 0.0)):
+        mem.add(detect(render_boxes(base, {5: towel}), TABLE, cfg))
+    (seen,) = mem.objects()
+    assert seen.viewpoint is not None and seen.viewpoint[0] < 0.1
+    raw = np.subtract(seen.centroid[:2], towel.center[:2])
+    assert raw[0] < -0.1  # the box is the front face: 14 cm short in depth
+    done = np.subtract(seen.completed_centroid(towel.size[:2])[:2], towel.center[:2])
+    assert np.linalg.norm(done) < 0.03
+    # the lateral axis was seen edge-on (camera in front): it is not shifted
+    assert seen.completed_centroid(towel.size[:2])[1] == pytest.approx(seen.centroid[1])
+
+
+def test_completion_leaves_whole_boxes_and_simulator_boxes_alone():
+    box = Box3D((1.0, 2.0, 0.5), (0.1, 0.2, 0.1))
+    gt = ObjectEntry("cup_0", "cup", box.center, box)
+    assert gt.completed_centroid((0.3, 0.3)) == gt.centroid  # no viewpoint: nothing to go on
+    seen = ObjectEntry("cup_0", "cup", box.center, box, viewpoint=(0.0, 0.0, 1.3))
+    assert seen.completed_centroid((0.1, 0.2)) == pytest.approx(seen.centroid)  # fully seen
+    # seen diagonally from below-left: both hidden halves lie up and right
+    c = seen.completed_centroid((0.3, 0.4))
+    assert c[0] == pytest.approx(0.95 + 0.15) and c[1] == pytest.approx(1.9 + 0.2)
+
+
 def test_outliers_do_not_inflate_the_box():
     rng = np.random.default_rng(0)
     pts = rng.uniform([-0.05, -0.05, 0.0], [0.05, 0.05, 0.1], size=(400, 3))
