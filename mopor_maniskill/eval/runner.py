@@ -124,13 +124,14 @@ def _uodm():
     return _UODM
 
 
-def _planner(name: str, spec: EpisodeSpec, metric, route_cost=None):
+def _planner(name: str, spec: EpisodeSpec, metric, route_cost=None, buffers=None):
     from mopor_maniskill.policies.planner.registry import make_planner
 
     if name == "oracle":
         from mopor_maniskill.policies.planner.episode_mdp import mdp_from_episode
 
-        return make_planner("oracle", mdp=mdp_from_episode(spec, metric, seed=0), route_cost=route_cost)
+        mdp = mdp_from_episode(spec, metric, seed=0, buffers=buffers)
+        return make_planner("oracle", mdp=mdp, route_cost=route_cost)
     if name not in _PLANNERS:  # stateless between episodes: load the network once per process
         _PLANNERS[name] = make_planner(name)
     return _PLANNERS[name]
@@ -179,6 +180,10 @@ class EpisodeRunner:
         self._next_view = 0
         self._floor = None
         self._in_buffer: set[str] = set()  # put in a buffer and not moved since: offer its goal next
+        # the last carry home failed: not done, whatever a view says, until a carry succeeds (the
+        # place skill measured it settled off the target, e.g. a bottle that toppled in a fridge,
+        # while the perceived centre can still fall within the done radius of the perceived goal)
+        self._missed_goal: set[str] = set()
 
     # ------------------------------------------------------------------ timing
     def _timed_process(self, obs):
@@ -257,7 +262,14 @@ class EpisodeRunner:
         """Fold the current-phase memory into the world model (discoveries included)."""
         known = {o.object_id for o in wm.objects}
         entries = [e for e in self._fused(self.current_perceiver.memory.objects) if e.object_id in known]
-        return wm.with_observations(entries, self._pose())
+        return self._unless_missed(wm.with_observations(entries, self._pose()))
+
+    def _unless_missed(self, wm: WorldModel) -> WorldModel:
+        if not any(o.status == "done" and o.object_id in self._missed_goal for o in wm.objects):
+            return wm
+        return replace(wm, objects=tuple(replace(o, status="visible")
+                                         if o.status == "done" and o.object_id in self._missed_goal else o
+                                         for o in wm.objects))
 
     # ------------------------------------------------------------------ candidates
     def _score_receptacles(self) -> None:
@@ -408,22 +420,26 @@ class EpisodeRunner:
                 o = min(blocked, key=lambda o: math.dist(o.source_position, state.agent_position))
                 action = PickPlace(o.object_id, "buffer")
         if action is None:
-            action = self._planner_for_episode().act(state)
+            action = self._planner_for_episode(res).act(state)
         dt = time.perf_counter() - t
         self.outcome.planning_s += dt
         self._last_resolution = res
         return Decision(state, res, cands, action, dt)
 
-    def _planner_for_episode(self):
+    def _planner_for_episode(self, res: CollisionResolution | None = None):
         if not hasattr(self, "_planner"):
             if self.method.planner == "oracle":
                 from mopor_maniskill.skills.scene import StandPointMetric
 
                 # planned with the metres the skills drive (stand point to stand point), the
-                # order then refined for the stands the skills really take one after another
+                # order then refined for the stands the skills really take one after another;
+                # its buffers are the first resolution's, which the carries then use (a later
+                # resolution, from another state, may put a buffer elsewhere than was planned)
+                self._oracle_buffers = {r.object_id: r.resolved_goal for r in (res or ()) if r.is_buffer}
                 stand_metric = StandPointMetric(self.spec, self.grid.geodesics, self.metric)
                 start = (self.spec.agent_start.x, self.spec.agent_start.y)
-                self._planner = _OracleQueue(_planner("oracle", self.spec, stand_metric,
+                buffers = {oid: tuple(g.position[:2]) for oid, g in self._oracle_buffers.items()}
+                self._planner = _OracleQueue(_planner("oracle", self.spec, stand_metric, buffers=buffers,
                                                       route_cost=lambda legs: stand_metric.route_m(start, legs)))
             else:
                 self._planner = _planner(self.method.planner, self.spec, self.metric)
@@ -474,8 +490,8 @@ class EpisodeRunner:
         run = _Run(self.ctx)
         reason = ""
         if target == "buffer":
-            rg = None
-            if res is not None:
+            rg = getattr(self, "_oracle_buffers", {}).get(oid)
+            if rg is None and res is not None:
                 try:
                     rg = res[oid].resolved_goal if res[oid].is_buffer else None
                 except KeyError:
@@ -506,6 +522,10 @@ class EpisodeRunner:
         else:
             self._in_buffer.discard(oid)
         self._failed_carries[oid] = self._failed_carries.get(oid, 0) + 1 if reason else 0
+        if reason and target == "goal":
+            self._missed_goal.add(oid)
+        else:
+            self._missed_goal.discard(oid)
         if reason and 0 < self.config.max_failed_carries <= self._failed_carries[oid]:
             self._abandoned.add(oid)
         found = self._after_move(oid, ok=not reason, placed_at=None if reason else np.asarray(goal_fn(), float),
@@ -546,7 +566,7 @@ class EpisodeRunner:
         others = [e for e in seen if e.object_id != oid and e.object_id in {x.object_id for x in wm.objects}]
         if oid is not None and not ok:
             others = [e for e in seen if e.object_id in {x.object_id for x in wm.objects}]
-        wm = wm.with_observations(others, self._pose())
+        wm = self._unless_missed(wm.with_observations(others, self._pose()))
         self.wm = wm
         found = tuple(sorted(before - {o.object_id for o in wm.objects if o.status == "unseen"}))
         found = tuple(f for f in found if f in self._unseen_start)

@@ -40,9 +40,13 @@ class PrecomputedBuffers:
 def mdp_from_episode(spec, distance_fn: Metric | Callable[[Point, Point], float] | None = None, *,
                      candidates: Mapping[str, Sequence[str]] | None = None,
                      use_collision_resolver: bool = True, view_radius_m: float = 3.0,
-                     rewards: MDPRewards | None = None, seed: int = 0) -> RearrangementMDP:
+                     rewards: MDPRewards | None = None, seed: int = 0,
+                     buffers: Mapping[str, Point] | None = None) -> RearrangementMDP:
     """The planning MDP of ``spec`` with travel distances from ``distance_fn`` (a Metric, a
-    ``(p, q) -> metres`` callable such as ``navgrid.GeodesicDistance``, or None: Euclidean)."""
+    ``(p, q) -> metres`` callable such as ``navgrid.GeodesicDistance``, or None: Euclidean).
+
+    ``buffers`` (object id -> buffer xy), when given, are the buffers the executor will use
+    (e.g. its own collision resolution); otherwise the CEM resolver runs on ``spec``."""
     metric = as_metric(distance_fn)
     recs = list(spec.receptacles)
     rec_ids = [r.id for r in recs]
@@ -70,8 +74,14 @@ def mdp_from_episode(spec, distance_fn: Metric | Callable[[Point, Point], float]
             order = np.argsort(np.hypot(*(rec_pos - rec_pos[true]).T))
             cands[i] = [true] + [int(k) for k in order if int(k) != true]
 
-    buffers: dict[int, Point] = {}
-    if use_collision_resolver:
+    by_index: dict[int, Point] = {}
+    if buffers is not None:
+        index = {o.id: i for i, o in enumerate(objs)}
+        unknown = sorted(set(buffers) - set(index))
+        if unknown:
+            raise PlanningStateError(f"episode {spec.episode_id}: buffers name unknown objects {unknown}")
+        by_index = {index[oid]: (float(xy[0]), float(xy[1])) for oid, xy in buffers.items()}
+    elif use_collision_resolver:
         from mopor_maniskill.policies.collision import resolve_collisions
 
         from mopor_maniskill.core.collision import footprints_from_episode
@@ -81,7 +91,7 @@ def mdp_from_episode(spec, distance_fn: Metric | Callable[[Point, Point], float]
         for i, o in enumerate(objs):
             rg = res[o.id].resolved_goal
             if rg.kind == "buffer":
-                buffers[i] = (float(rg.position[0]), float(rg.position[1]))
+                by_index[i] = (float(rg.position[0]), float(rg.position[1]))
 
     def room_fn(points: np.ndarray) -> np.ndarray:
         out = []
@@ -95,6 +105,6 @@ def mdp_from_episode(spec, distance_fn: Metric | Callable[[Point, Point], float]
         object_ids=[o.id for o in objs], labels=[o.category for o in objs],
         observability=[o.observability for o in objs], receptacle_ids=rec_ids, receptacle_positions=rec_pos,
         receptacle_enclosed=enclosed, current_receptacle=cur_rec, candidates=cands, room_fn=room_fn,
-        view_radius_m=view_radius_m, block_radius_m=radius, buffer_provider=PrecomputedBuffers(buffers),
+        view_radius_m=view_radius_m, block_radius_m=radius, buffer_provider=PrecomputedBuffers(by_index),
         rewards=rewards or MDPRewards(),
     )

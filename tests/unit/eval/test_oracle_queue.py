@@ -49,3 +49,24 @@ def test_when_no_entry_fits_the_runtime_decides():
     # nothing left in the plan: nearest first
     s = PlanningState((0.0, 0.0), (_obj("a", 1.0, done=True), _obj("b", 2.0)))
     assert q.act(s) == PickPlace("b", "goal")
+
+
+def test_a_missed_place_is_not_done_until_a_carry_home_succeeds():
+    """The place skill said the object settled off the target (a bottle toppled in a fridge):
+    a view whose perceived centre falls within the done radius does not make it done."""
+    from types import SimpleNamespace
+
+    from mopor_maniskill.core.boxes import Box3D
+    from mopor_maniskill.core.world_model import ObjectEntry, WorldModel
+    from mopor_maniskill.eval.runner import EpisodeRunner
+
+    box = Box3D((1.0, 1.0, 1.2), (0.07, 0.07, 0.2))
+    goal = ObjectEntry("water_bottle_0", "water_bottle", box.center, box)
+    wm = WorldModel.from_goal_state((0.0, 0.0, 0.0), [goal], [])
+    near = ObjectEntry("water_bottle_0", "water_bottle", (1.04, 1.03, 1.15), box)
+    seen = wm.with_observations([near])
+    assert seen.object("water_bottle_0").status == "done"
+    runner = SimpleNamespace(_missed_goal={"water_bottle_0"})
+    assert EpisodeRunner._unless_missed(runner, seen).object("water_bottle_0").status == "visible"
+    runner._missed_goal.clear()
+    assert EpisodeRunner._unless_missed(runner, seen).object("water_bottle_0").status == "done"

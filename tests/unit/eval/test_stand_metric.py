@@ -64,3 +64,28 @@ def test_oracle_order_is_refined_for_the_stands_the_skills_take_in_turn():
     before, after = refined.route_m
     assert before == m.route_m(start, legs) and after < before  # 67.5 -> 66.2 m
     assert {a.object_id for a in refined.plan} == {a.object_id for a in plain.plan}
+
+
+def test_the_oracle_plans_with_the_buffers_its_executor_will_use():
+    """The executor carries a buffered object to the buffer of its own first collision
+    resolution; the plan must cost that spot, not one from a second CEM run."""
+    import numpy as np
+    import pytest
+    from mopor_maniskill.policies.planner.episode_mdp import mdp_from_episode
+    from mopor_maniskill.policies.planner.oracle import oracle_solution
+
+    from mopor_maniskill.core.planning import PlanningStateError
+
+    spec = generate_episode("multi-10-po", 0, 3)
+    own = mdp_from_episode(spec, None, seed=0)
+    solved = oracle_solution(own, 2.0)
+    buffered = [c for c in solved.chains if c.to_buffer]
+    assert buffered, "episode should need a buffer"
+    oid = own.object_ids[buffered[0].object_index]
+    spot = (float(buffered[0].dst[0]) + 0.7, float(buffered[0].dst[1]) - 0.4)
+    given = mdp_from_episode(spec, None, seed=0, buffers={oid: spot})
+    i = given.object_ids.index(oid)
+    assert np.allclose(given.buffer_provider(i, given.goals[i], np.empty((0, 2))), spot)
+    assert not np.allclose(own.buffer_provider(i, own.goals[i], np.empty((0, 2))), spot)
+    with pytest.raises(PlanningStateError, match="unknown objects.*'nope_0'"):
+        mdp_from_episode(spec, None, seed=0, buffers={"nope_0": spot})
