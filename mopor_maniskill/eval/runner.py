@@ -184,6 +184,7 @@ class EpisodeRunner:
         # place skill measured it settled off the target, e.g. a bottle that toppled in a fridge,
         # while the perceived centre can still fall within the done radius of the perceived goal)
         self._missed_goal: set[str] = set()
+        self._oracle_buffers: dict = {}  # the oracle's planned buffers (object id -> resolved goal)
 
     # ------------------------------------------------------------------ timing
     def _timed_process(self, obs):
@@ -490,7 +491,7 @@ class EpisodeRunner:
         run = _Run(self.ctx)
         reason = ""
         if target == "buffer":
-            rg = getattr(self, "_oracle_buffers", {}).get(oid)
+            rg = self._oracle_buffers.get(oid)
             if rg is None and res is not None:
                 try:
                     rg = res[oid].resolved_goal if res[oid].is_buffer else None
