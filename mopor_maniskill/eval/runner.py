@@ -8,8 +8,8 @@ One episode, for one :class:`~mopor_maniskill.eval.methods.Method`:
 2. **Current state.** ``reset(phase="current")``; one egocentric view gives ``O^V``; every
    other object of ``O`` is unseen (``O^~V``).
 3. **Loop** (:meth:`EpisodeRunner.decide` then :meth:`EpisodeRunner.execute`):
-   candidate receptacles for each unseen object (UODM ranking, or random, or coverage
-   viewpoints) → collision resolution with CEM buffers on ``M^R``
+   candidate receptacles for each unseen object (UODM ranking, or random; ``coverage``
+   instead explores first: a greedy tour of viewpoints while anything is unseen) → collision resolution with CEM buffers on ``M^R``
    (:func:`mopor_maniskill.policies.collision.resolve_collisions`) → the planner (DSG-CQL,
    greedy, or the full-knowledge oracle) picks one object → the skills pick-place it (to its
    goal or its buffer), or search for it (go to the receptacle, open it if articulated, look;
@@ -312,7 +312,12 @@ class EpisodeRunner:
             app = self.ctx.geodesics.approach(p, max_snap_m=0.6)
             if app.ok and all(math.dist(app.xy, q) > 0.75 for q in out):
                 out.append((float(app.xy[0]), float(app.xy[1])))
-        return out
+        if not out:
+            return out
+        # visited as a greedy tour: always the nearest (geodesic) viewpoint not yet visited
+        start = self._pose()[:2]
+        order = greedy_tour(self.metric.precompute([start, *out]))
+        return [out[k - 1] for k in order]
 
     def _view_anchor(self, k: int) -> str:
         xy = self._viewpoints[k]
@@ -408,8 +413,8 @@ class EpisodeRunner:
             return replace(planning_state_from_world_model(keep_wm, buffers, rec_pos), metric=self.metric)
 
         state = state_with(self._in_buffer)
-        action = None
-        if not any(o.actionable for o in state.objects):
+        action = self._exploration_step(keep_wm)
+        if action is None and not any(o.actionable for o in state.objects):
             # everything left is blocked: let buffered objects move on to new buffers, and if
             # that is not enough break the cycle by buffering the nearest blocked object
             self._in_buffer.clear()
@@ -426,6 +431,19 @@ class EpisodeRunner:
         self.outcome.planning_s += dt
         self._last_resolution = res
         return Decision(state, res, cands, action, dt)
+
+    def _exploration_step(self, wm: WorldModel) -> Search | None:
+        """``coverage`` search explores explicitly, before any rearrangement, as the paper's
+        exploration baseline does (Ours-GE explores the apartment to find the P.O. objects, where
+        the other methods interleave search and rearrangement): while an object is unseen and a
+        viewpoint is left, the step is the next viewpoint of the tour; the planner picks nothing
+        until then. ``None`` for the other search policies, or when exploration is over."""
+        if self.method.search != "coverage" or self._next_view >= len(self._viewpoints):
+            return None
+        unseen = [o.object_id for o in wm.unseen if o.object_id not in self._abandoned]
+        if not unseen:
+            return None
+        return Search(unseen[0], self._view_anchor(self._next_view))
 
     def _planner_for_episode(self, res: CollisionResolution | None = None):
         if not hasattr(self, "_planner"):
@@ -677,6 +695,19 @@ class EpisodeRunner:
 
     def _all_done(self) -> bool:
         return self.wm is not None and all(o.status == "done" for o in self.wm.objects)
+
+
+def greedy_tour(d: np.ndarray) -> list[int]:
+    """Nearest-neighbour order over the points 1..n of the distance matrix ``d`` ((n+1, n+1)),
+    starting from point 0 (which is not in the order); unreachable (inf) points come last."""
+    left = list(range(1, len(d)))
+    order: list[int] = []
+    cur = 0
+    while left:
+        cur = min(left, key=lambda k: (d[cur, k], k))
+        left.remove(cur)
+        order.append(cur)
+    return order
 
 
 def _where(exc: BaseException) -> str:

@@ -4,8 +4,13 @@ Aggregation per (split, method), from the per-episode metrics of :mod:`mopor_man
 
 - **success rate**: successful episodes / episodes (errored rows count as failures).
 - **SRN**: mean over *all* episodes (a failure scores 0), as the paper's S x N / N_S averaged.
-- **EOD**: mean of the per-episode EOD over the episodes with at least one search attempt;
-  NaN ("NC", the paper's non-computable) when no episode searched.
+- **EOD**: pooled over the episodes, ``sum N_unseen / sum N_search_attempts``, ``N_unseen`` the
+  episode's P.O. + F.O. count (the paper's N_V̄, objects unseen initially); NaN ("NC", the
+  paper's non-computable) when no episode searched. An episode whose unseen objects were all
+  found without a search counts with its objects and no attempts. ``eod_mean_searched`` keeps the
+  mean of the per-episode EOD over the episodes with at least one attempt (the aggregate of
+  earlier runs); it leaves those episodes out, so a method that often needs no search is judged
+  on its few worst episodes.
 - **TTL**: mean metres over the successful episodes; NaN ("NC") when none succeeded.
 - **oracle TTL** and **TTL / oracle**: over the episodes where both the method's TTL and the
   oracle's exist (paired), the ratio of the two paired means (robust to an oracle TTL of ~0).
@@ -51,7 +56,7 @@ _LABELS = {"ours": "Ours", "ours-gt": "Ours-GT", "ours-rs": "Ours-RS", "ours-ge"
 
 SUMMARY_COLUMNS: tuple[str, ...] = (
     "split", "method", "episodes", "n_objects", "n_visible", "n_po", "n_fo", "n_swap_pairs",
-    "successes", "success_rate", "srn", "eod", "eod_episodes", "ttl_m", "ttl_episodes",
+    "successes", "success_rate", "srn", "eod", "eod_episodes", "eod_mean_searched", "ttl_m", "ttl_episodes",
     "paired_episodes", "paired_ttl_m", "oracle_ttl_m", "ttl_over_oracle", "mean_steps",
     "mean_search_attempts", "mean_wall_s", "errors",
 )
@@ -121,6 +126,8 @@ def summarize(rows: Iterable[EpisodeRow], methods: Sequence[str] | None = None,
             g = groups[(split, method)]
             succ = [r for r in g if r.success]
             searched = [r.eod for r in g if r.n_search_attempts > 0 and _finite(r.eod)]
+            attempts = sum(r.n_search_attempts for r in g)
+            pooled_eod = sum(r.n_po + r.n_fo for r in g) / attempts if attempts else math.nan
             ttls = [r.ttl_m for r in succ if _finite(r.ttl_m)]
             paired = [r for r in g if _finite(r.ttl_m) and _finite(r.oracle_ttl_m)]
             p_ttl = _mean([r.ttl_m for r in paired])
@@ -137,8 +144,9 @@ def summarize(rows: Iterable[EpisodeRow], methods: Sequence[str] | None = None,
                 "successes": len(succ),
                 "success_rate": len(succ) / len(g),
                 "srn": _mean([r.srn for r in g]),
-                "eod": _mean(searched),
+                "eod": pooled_eod,
                 "eod_episodes": len(searched),
+                "eod_mean_searched": _mean(searched),
                 "ttl_m": _mean(ttls),
                 "ttl_episodes": len(ttls),
                 "paired_episodes": len(paired),
@@ -216,8 +224,8 @@ def write_summary_md(rows: Iterable[EpisodeRow], path: str | os.PathLike,
         body.append(line)
     out += _md_table(header, ["l"] + ["r"] * (len(header) - 1), body)
     out += ["",
-            ("SRN = S x N / N_S, mean over all episodes. EOD = N_unseen / N_search_attempts, mean over "
-             "episodes with at least one search attempt (NC: none). TTL = metres travelled in a "
+            ("SRN = S x N / N_S, mean over all episodes. EOD = N_unseen / N_search_attempts, pooled over the "
+             "episodes (sum of P.O. + F.O. objects / sum of search attempts; NC: no attempt). TTL = metres travelled in a "
              "successful episode, mean over successes (NC: none)."),
             "", "## Per split and method", ""]
     header = ["Split", "Method", "Episodes", "Success", "SRN", "EOD", "TTL (m)", "Oracle TTL (m)",

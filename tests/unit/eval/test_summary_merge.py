@@ -62,7 +62,10 @@ def test_summary_numbers():
     assert ours["episodes"] == 3 and ours["successes"] == 2 and ours["errors"] == 1
     assert ours["success_rate"] == pytest.approx(2 / 3)
     assert ours["srn"] == pytest.approx(0.25)  # (0.5 + 0.25 + 0) / 3, failures count
-    assert ours["eod"] == pytest.approx(0.75) and ours["eod_episodes"] == 2  # no-attempt episode left out
+    # pooled: 3 x 4 unseen over 8 + 4 + 0 attempts; the episode that needed no search counts
+    assert ours["eod"] == pytest.approx(1.0)
+    # the mean over the episodes that searched leaves it out
+    assert ours["eod_mean_searched"] == pytest.approx(0.75) and ours["eod_episodes"] == 2
     assert ours["ttl_m"] == pytest.approx(50.0) and ours["ttl_episodes"] == 2
     assert ours["paired_episodes"] == 2 and ours["oracle_ttl_m"] == pytest.approx(30.0)
     assert ours["ttl_over_oracle"] == pytest.approx(50 / 30)
@@ -88,7 +91,7 @@ def test_summary_csv_writes_nc(tmp_path):
     ge = next(r for r in recs if r["method"] == "ours-ge")
     assert ge["eod"] == "NC" and ge["ttl_m"] == "NC" and float(ge["srn"]) == 0.0
     ours = next(r for r in recs if r["method"] == "ours")
-    assert float(ours["eod"]) == pytest.approx(0.75)
+    assert float(ours["eod"]) == pytest.approx(1.0) and float(ours["eod_mean_searched"]) == pytest.approx(0.75)
 
 
 def test_summary_md_has_table1_layout(tmp_path):
@@ -100,7 +103,7 @@ def test_summary_md_has_table1_layout(tmp_path):
                              "Ours-GE SRN | Ours-GE EOD | Ours-GE TTL | Oracle SRN |")
     po = next(ln for ln in lines if ln.startswith("| multi-10-po | 10 | 6 | 4 | 0 | 2 |"))
     cells = [c.strip() for c in po.strip("|").split("|")]
-    assert cells[6:9] == ["0.25", "0.75", "50.00"]
+    assert cells[6:9] == ["0.25", "1.00", "50.00"]
     assert cells[9:12] == ["—", "—", "—"]  # ours-ge did not run on this split
     fo = next(ln for ln in lines if ln.startswith("| multi-10-fo |"))
     cells = [c.strip() for c in fo.strip("|").split("|")]
