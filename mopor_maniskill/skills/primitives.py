@@ -24,6 +24,7 @@ from .scene import (
     OPEN_FRACTION,
     REACH_M,
     any_joint_open,
+    clear_of_swing,
     gt_boxes,
     is_enclosure_open,
     reach_stand_points,
@@ -237,7 +238,13 @@ def _resolve_target(ctx: SkillContext, target, distance_m: float | None = None):
                 w, d = rec.size[0], rec.size[1]
                 fallback = [(rec.pose.transform(sx * (w / 2 + 0.1), -d / 2 - 0.8 * dist), face) for sx in (1, -1)]
                 fallback += [(rec.pose.transform(0.0, -d / 2 - x), face) for x in (0.9, 0.75, 0.6) if x < dist]
+                if distance_m is not None:  # a stand to open it from: also well to the side
+                    fallback += [(rec.pose.transform(sx * (w / 2 + 0.35), -d / 2 - y), face)
+                                 for y in (0.5, 0.25) for sx in (1, -1)]
             reach_xy = None
+            # a stand to open it from keeps the base out of the doors' swing (a snapped front
+            # stand can fall inside it, and the door then stops part way against the base)
+            swing = rec if rec.articulated and distance_m is not None else None
         elif target in obj_ids:
             p = ctx.env.unwrapped.object_positions()[target]
             sup = support_of(ctx.env, target)
@@ -247,21 +254,28 @@ def _resolve_target(ctx: SkillContext, target, distance_m: float | None = None):
             # the stand rule the oracle's StandPointMetric plans with; the nearest one is taken below
             cands = [(s, reach_xy) for s in reach_stand_points(ctx.geodesics, spec.receptacle(sup[0]), reach_xy)]
             fallback = []
+            swing = None
         else:
             return None, None, f"unknown navigation target {target!r} (not a receptacle or object id)"
         pose = motion.base_pose(ctx.env)
         best = None
-        for group in (cands, *([c] for c in fallback)):
-            best_len = math.inf
-            for stand, face in group:
-                app = ctx.geodesics.approach(stand, max_snap_m=0.4)
-                if not app.ok:
-                    continue
-                if reach_xy is not None and math.hypot(app.xy[0] - reach_xy[0], app.xy[1] - reach_xy[1]) > REACH_M - 0.1:
-                    continue
-                d = ctx.geodesics.distance((float(pose[0]), float(pose[1])), app.xy)
-                if math.isfinite(d) and d < best_len:
-                    best, best_len = (app.xy, face), d
+        # when no candidate stands clear of the swing, the first reachable one is taken
+        for clear in ((True, False) if swing is not None else (False,)):
+            for group in (cands, *([c] for c in fallback)):
+                best_len = math.inf
+                for stand, face in group:
+                    app = ctx.geodesics.approach(stand, max_snap_m=0.4)
+                    if not app.ok:
+                        continue
+                    if reach_xy is not None and math.hypot(app.xy[0] - reach_xy[0], app.xy[1] - reach_xy[1]) > REACH_M - 0.1:
+                        continue
+                    if clear and not (clear_of_swing(swing, app.xy) and _near_point(swing, app.xy)):
+                        continue
+                    d = ctx.geodesics.distance((float(pose[0]), float(pose[1])), app.xy)
+                    if math.isfinite(d) and d < best_len:
+                        best, best_len = (app.xy, face), d
+                if best is not None:
+                    break
             if best is not None:
                 break
         if best is None and reach_xy is not None:
@@ -330,12 +344,23 @@ def _joint_names(ctx: SkillContext, rid: str, joint):
 
 
 def _near_receptacle(ctx: SkillContext, rid: str) -> bool:
-    rec = ctx.spec.receptacle(rid)
     p = motion.base_pose(ctx.env)
-    lx, ly = rec.pose.inverse_transform(float(p[0]), float(p[1]))
+    return _near_point(ctx.spec.receptacle(rid), (float(p[0]), float(p[1])))
+
+
+def _near_point(rec, xy) -> bool:
+    """Whether ``xy`` is within reach of the receptacle's box (the open/close skills' rule)."""
+    lx, ly = rec.pose.inverse_transform(float(xy[0]), float(xy[1]))
     dx = max(0.0, abs(lx) - rec.size[0] / 2)
     dy = max(0.0, abs(ly) - rec.size[1] / 2)
     return math.hypot(dx, dy) <= REACH_M
+
+
+def _turn_away_from(ctx: SkillContext, t: _Tracker, rid: str) -> None:
+    """Turn the base in place to face away from receptacle ``rid``'s centre."""
+    cx, cy = ctx.spec.receptacle(rid).pose.transform(0.0, 0.0)
+    p = motion.base_pose(ctx.env)
+    motion.turn_to(ctx.env, math.atan2(float(p[1]) - cy, float(p[0]) - cx), on_step=t.on_step)
 
 
 def open_receptacle(ctx: SkillContext, rid: str, joint=None, sought: Iterable[str] = ()) -> SkillResult:
@@ -355,6 +380,10 @@ def _open_close(ctx, rid, joint, fraction, skill, sought):
         return t.result(skill, False, why, sought=sought)
     if not _near_receptacle(ctx, rid):
         return t.result(skill, False, f"{rid} is out of reach ({REACH_M} m)", sought=sought)
+    if ctx.env.unwrapped.held_object is not None:
+        # the carried object rides 0.35 m in front of the base at 0.9 m, the height of a cabinet's
+        # top: facing the receptacle, it is in the swing of its doors (they stall against it)
+        _turn_away_from(ctx, t, rid)
     ok, frac = _drive_joints(ctx, t, rid, names, fraction)
     t.view()
     if not ok:

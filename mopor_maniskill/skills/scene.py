@@ -6,11 +6,12 @@ are the skill layer's ground truth, used by the scripted tidy and by gt-mode per
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
-from mopor_maniskill.core.agent_model import REACH_M
+from mopor_maniskill.core.agent_model import AGENT_RADIUS_M, REACH_M
 from mopor_maniskill.core.boxes import Box3D
 from mopor_maniskill.core.episode import EpisodeSpec, ReceptacleSpec
 
@@ -20,6 +21,7 @@ __all__ = [
     "REACH_M",
     "StandPointMetric",
     "any_joint_open",
+    "clear_of_swing",
     "enclosure_joints",
     "gt_boxes",
     "is_enclosure_open",
@@ -29,6 +31,7 @@ __all__ = [
     "reach_stand_points",
     "stand_candidates",
     "support_of",
+    "swing_clearance",
 ]
 
 OPEN_FRACTION = 0.7
@@ -45,6 +48,80 @@ def open_stand_distance(rec: ReceptacleSpec, holding: bool = False, clearance_m:
     reach = max([rec.size[0] / max(len(doors), 1)] if doors else [0.0])
     reach = max([reach] + [j.upper for j in rec.joints if j.kind == "prismatic"])
     return max(0.7, reach + clearance_m + (HOLD_FORWARD_M if holding else 0.0))
+
+
+SWING_MARGIN_M = 0.05
+"""Clearance kept between the base's footprint and a door's (or drawer's) swept region."""
+
+
+@functools.lru_cache(maxsize=256)
+def _swept_parts(category: str, size: tuple[float, float, float]):
+    """Per joint of a receptacle model: ('revolute', hinge xy, radius, closed-direction angle,
+    turn sign, angle swept to the open fraction) or ('prismatic', x0, x1, front y, travel), in
+    the receptacle's local frame (front faces -y)."""
+    from mopor_maniskill.core.furniture import build_furniture
+    from mopor_maniskill.core.receptacle_catalog import receptacle_category
+
+    cat = receptacle_category(category)
+    model = build_furniture(cat.kind, size, **cat.params)
+    out = []
+    for j in model.joints:
+        parts = model.links[j.child]
+        corners = [(p.center[0] + sx * p.half[0], p.center[1] + sy * p.half[1])
+                   for p in parts for sx in (-1, 1) for sy in (-1, 1)]
+        need = j.lower + min(1.0, OPEN_FRACTION + 0.1) * (j.upper - j.lower)
+        if j.kind == "revolute":
+            hx, hy = j.origin[0], j.origin[1]
+            radius = max(math.hypot(x - hx, y - hy) for x, y in corners)
+            door = parts[0]
+            phi0 = math.atan2(door.center[1] - hy, door.center[0] - hx)
+            # opening swings the free edge out of the front (toward -y)
+            sign = -1.0 if math.cos(phi0) > 0 else 1.0
+            out.append(("revolute", (hx, hy), radius, phi0, sign, need))
+        else:
+            xs = [x for x, _ in corners]
+            front = min(y for _, y in corners)
+            out.append(("prismatic", min(xs), max(xs), front, need))
+    return tuple(out)
+
+
+def _point_segment(px, py, ax, ay, bx, by) -> float:
+    vx, vy = bx - ax, by - ay
+    t = max(0.0, min(1.0, ((px - ax) * vx + (py - ay) * vy) / max(vx * vx + vy * vy, 1e-12)))
+    return math.hypot(px - ax - t * vx, py - ay - t * vy)
+
+
+def swing_clearance(rec: ReceptacleSpec, xy) -> float:
+    """Distance (m) from the world point ``xy`` to the region the receptacle's doors sweep (and its
+    drawers slide through) on their way to :data:`OPEN_FRACTION` of their travel and a little
+    beyond; ``inf`` for a receptacle without joints. A base centre closer than its radius to this
+    region stops a door part way."""
+    if not rec.articulated:
+        return math.inf
+    px, py = rec.pose.inverse_transform(float(xy[0]), float(xy[1]))
+    best = math.inf
+    for part in _swept_parts(rec.category, tuple(float(v) for v in rec.size)):
+        if part[0] == "revolute":
+            _, (hx, hy), r, phi0, sign, need = part
+            dx, dy = px - hx, py - hy
+            turned = (sign * (math.atan2(dy, dx) - phi0)) % (2 * math.pi)
+            if turned <= need:
+                d = max(0.0, math.hypot(dx, dy) - r)
+            else:
+                ends = [(hx + r * math.cos(phi0 + sign * a), hy + r * math.sin(phi0 + sign * a)) for a in (0.0, need)]
+                d = min(_point_segment(px, py, hx, hy, ex, ey) for ex, ey in ends)
+        else:
+            _, x0, x1, front, travel = part
+            ddx = max(x0 - px, 0.0, px - x1)
+            ddy = max(front - travel - py, 0.0, py - front)
+            d = math.hypot(ddx, ddy)
+        best = min(best, d)
+    return best
+
+
+def clear_of_swing(rec: ReceptacleSpec, xy) -> bool:
+    """Whether a base centred at ``xy`` stays out of the receptacle's door swing and drawer travel."""
+    return swing_clearance(rec, xy) >= AGENT_RADIUS_M + SWING_MARGIN_M
 
 
 def object_yaw(env, object_id: str) -> float:

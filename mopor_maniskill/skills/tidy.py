@@ -140,6 +140,11 @@ def _carry(run: _Run, oid: str, dst: tuple[str, str], target_fn, yaw: float) -> 
     src = support_of(ctx.env, oid)
     opened = _open_for(run, *src, sought) if src is not None else ()
     run.do(navigate(ctx, oid, sought=sought))
+    if opened and not is_enclosure_open(ctx.env, *src):
+        # the approach nudged the door: open it again from a stand clear of its swing (opening it
+        # from where the base stands now would stall it against the base), then come back
+        _open_for(run, *src, sought)
+        run.do(navigate(ctx, oid, sought=sought))
     run.do(pick(ctx, oid))
     if opened:
         # back off so the closing door or drawer clears the carried object
@@ -148,8 +153,9 @@ def _carry(run: _Run, oid: str, dst: tuple[str, str], target_fn, yaw: float) -> 
     opened = _open_for(run, *dst, sought)
     target = np.asarray(target_fn(), dtype=float)
     run.do(_navigate_to_place(ctx, dst, target))
-    if opened and not is_enclosure_open(ctx.env, *dst):  # the approach nudged the door: open it again
-        run.do(open_receptacle(ctx, dst[0], joint=opened, sought=sought))
+    if opened and not is_enclosure_open(ctx.env, *dst):  # the approach nudged the door: as above
+        _open_for(run, *dst, sought)
+        run.do(_navigate_to_place(ctx, dst, np.asarray(target_fn(), dtype=float)))
     target = np.asarray(target_fn(), dtype=float)  # drawer goals move with the open drawer
     run.do(place(ctx, oid, target, yaw))
     if opened:

@@ -1,0 +1,58 @@
+"""Where a base may stand to open a receptacle: out of its doors' swing and drawers' travel."""
+
+from __future__ import annotations
+
+import math
+
+from mopor_maniskill.core.agent_model import AGENT_RADIUS_M
+from mopor_maniskill.core.episode import Pose2D, ReceptacleSpec
+from mopor_maniskill.core.furniture import build_furniture
+from mopor_maniskill.core.receptacle_catalog import receptacle_category
+from mopor_maniskill.skills.scene import _swept_parts, clear_of_swing, swing_clearance
+
+
+def _rec(category, size, yaw=0.7):
+    cat = receptacle_category(category)
+    model = build_furniture(cat.kind, size, **cat.params)
+    return ReceptacleSpec(id=f"{category}_0", category=category, room="a", pose=Pose2D(3.0, -2.0, yaw),
+                          size=size, surfaces=model.surfaces, joints=model.joint_specs())
+
+
+def _at(rec, lx, ly):
+    return rec.pose.transform(lx, ly)
+
+
+def test_a_single_door_sweeps_its_width_in_front_of_its_hinge():
+    fridge = _rec("fridge", (0.77, 0.68, 1.7))
+    (kind, (hx, hy), radius, *_), = _swept_parts(fridge.category, fridge.size)
+    assert kind == "revolute" and abs(abs(hx) - 0.385) < 0.01 and hy < -0.33
+    assert 0.76 < radius < 0.8  # the door's width, handle included
+    # right in front, 0.75 m out: the door's free edge passes through the base
+    assert not clear_of_swing(fridge, _at(fridge, 0.0, -1.09))
+    assert swing_clearance(fridge, _at(fridge, 0.0, -1.09)) < AGENT_RADIUS_M
+    # far enough out in front, or beside the side the door does not swing to
+    assert clear_of_swing(fridge, _at(fridge, 0.0, -1.45))
+    assert clear_of_swing(fridge, _at(fridge, -hx + math.copysign(0.5, -hx), -0.6))
+    # on the hinge side the open door (past 90 degrees) comes back toward the side
+    assert swing_clearance(fridge, _at(fridge, hx + math.copysign(0.3, hx), -0.8)) < \
+        swing_clearance(fridge, _at(fridge, -hx + math.copysign(0.3, -hx), -0.8))
+
+
+def test_two_doors_each_sweep_half_the_width_and_drawers_slide_straight_out():
+    cab = _rec("kitchen_cabinet", (1.16, 0.57, 0.86), yaw=-1.2)
+    parts = _swept_parts(cab.category, cab.size)
+    assert [p[0] for p in parts] == ["revolute", "revolute"]
+    assert all(0.57 < p[2] < 0.62 for p in parts)
+    # the stand where a door stalled against the carried object (0.62 m aside, 0.98 m out)
+    assert not clear_of_swing(cab, _at(cab, 0.62, -0.98))
+    assert clear_of_swing(cab, _at(cab, 0.0, -1.2))
+    dresser = _rec("dresser", (1.0, 0.5, 0.9))
+    assert {p[0] for p in _swept_parts(dresser.category, dresser.size)} == {"prismatic"}
+    assert not clear_of_swing(dresser, _at(dresser, 0.0, -0.45))  # where the drawers come out
+    assert clear_of_swing(dresser, _at(dresser, 0.0, -1.2))
+    assert clear_of_swing(dresser, _at(dresser, 0.85, -0.3))  # beside them
+
+
+def test_furniture_without_joints_has_no_swing():
+    table = _rec("dining_table", (1.2, 0.8, 0.75))
+    assert math.isinf(swing_clearance(table, _at(table, 0.0, -0.4)))
