@@ -9,7 +9,8 @@ One episode, for one :class:`~mopor_maniskill.eval.methods.Method`:
    other object of ``O`` is unseen (``O^~V``).
 3. **Loop** (:meth:`EpisodeRunner.decide` then :meth:`EpisodeRunner.execute`):
    candidate receptacles for each unseen object (UODM ranking, or random; ``coverage``
-   instead explores first: a greedy tour of viewpoints while anything is unseen) → collision resolution with CEM buffers on ``M^R``
+   instead explores first: a greedy tour of viewpoints while anything is unseen) → collision
+   resolution with CEM buffers on ``M^R``
    (:func:`mopor_maniskill.policies.collision.resolve_collisions`) → the planner (DSG-CQL,
    greedy, or the full-knowledge oracle) picks one object → the skills pick-place it (to its
    goal or its buffer), or search for it (go to the receptacle, open it if articulated, look;
