@@ -41,7 +41,9 @@ def checks(rows) -> list[str]:
     splits = list(dict.fromkeys(r["split"] for r in summarize(rows)))
     out = []
     for s in splits:
-        g = lambda m, k: rec[(s, m)][k] if (s, m) in rec else math.nan  # noqa: E731
+        def g(m: str, k: str, s: str = s) -> float:
+            return rec[(s, m)][k] if (s, m) in rec else math.nan
+
         sr = g("ours", "success_rate")
         out.append(f"{s}: ours success {_f(sr)} >= 0.90: {'yes' if sr >= 0.9 else 'no'} "
                    f"({rec[(s, 'ours')]['successes']}/{rec[(s, 'ours')]['episodes']})" if (s, "ours") in rec else
