@@ -243,8 +243,11 @@ def _resolve_target(ctx: SkillContext, target, distance_m: float | None = None):
                                  for y in (0.5, 0.25) for sx in (1, -1)]
             reach_xy = None
             # a stand to open it from keeps the base out of the doors' swing (a snapped front
-            # stand can fall inside it, and the door then stops part way against the base)
-            swing = rec if rec.articulated and distance_m is not None else None
+            # stand can fall inside it, and the door then stops part way against the base); not
+            # while a door is open: to look in or close it, a stand beside the front may lie
+            # behind the open door itself
+            swing = rec if rec.articulated and distance_m is not None and \
+                not any_joint_open(ctx.env, rec.id, OPEN_FRACTION) else None
         elif target in obj_ids:
             p = ctx.env.unwrapped.object_positions()[target]
             sup = support_of(ctx.env, target)
