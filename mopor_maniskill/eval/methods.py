@@ -29,9 +29,9 @@ class Method:
 
     ``perception``: 'rgbd' (geometry from depth) or 'gt' (simulator poses). ``search``: where
     unseen objects are looked for: 'uodm' (ranked by UODM), 'random' (uniformly random
-    receptacle order), 'coverage' (explore before rearranging: a greedy tour of viewpoints while any
-    object is unseen, never opening a receptacle) or
-    'oracle' (every object's current position is known from the start). ``planner``: a
+    receptacle order), 'coverage' (explore before rearranging: a greedy tour of viewpoints
+    while any object is unseen, never opening a receptacle) or 'oracle' (every object's
+    current position is known from the start). ``planner``: a
     :func:`mopor_maniskill.policies.planner.registry.make_planner` name, or 'oracle' (the
     optimal full-knowledge order).
     """
