@@ -231,7 +231,10 @@ def reach_stand_points(geodesics, rec: ReceptacleSpec, xy) -> list[tuple[float, 
     out = []
     for stand, _face in cands:
         app = geodesics.approach(stand, max_snap_m=0.4)
-        if app.ok and math.hypot(app.xy[0] - xy[0], app.xy[1] - xy[1]) <= REACH_M - 0.1:
+        # a free pocket cut off from the apartment (e.g. between furniture and a wall) is no
+        # stand: no path reaches it, and a metric through it is infinite
+        if app.ok and app.component == geodesics.main_component \
+                and math.hypot(app.xy[0] - xy[0], app.xy[1] - xy[1]) <= REACH_M - 0.1:
             out.append((float(app.xy[0]), float(app.xy[1])))
     return out
 

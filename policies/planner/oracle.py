@@ -74,6 +74,22 @@ def path_cost(problem: ChainProblem, order) -> float:
     return float(problem.start[order[0]] + sum(problem.cost[a, b] for a, b in itertools.pairwise(order)))
 
 
+def _no_order_reason(problem: ChainProblem) -> str:
+    """Why no order of finite cost exists: a precedence cycle, or legs no path can drive."""
+    done, left = 0, set(range(problem.n))
+    while left:
+        ready = [j for j in left if not problem.preds[j] & ~done]
+        if not ready:
+            return f"the precedences admit no order (a cycle among chains {sorted(left)})"
+        for j in ready:
+            done |= 1 << j
+        left -= set(ready)
+    cut = [j for j in range(problem.n)
+           if not np.isfinite(problem.start[j]) and not np.isfinite(np.delete(problem.cost[:, j], j)).any()]
+    return ("the precedences admit orders, but every one has a leg of infinite cost (an unreachable "
+            f"source or target; chains no leg reaches: {cut})")
+
+
 def brute_force(problem: ChainProblem) -> tuple[float, list[int]]:
     """Exhaustive search (for tests on tiny problems)."""
     best = (float("inf"), [])
@@ -117,7 +133,7 @@ def held_karp(problem: ChainProblem) -> tuple[float, list[int]]:
     last = int(dp[full].argmin())
     total = float(dp[full, last])
     if not np.isfinite(total):
-        raise PlanningStateError("held_karp: the precedences admit no order (a cycle?)")
+        raise PlanningStateError(f"held_karp: {_no_order_reason(problem)}")
     order = [last]
     mask = full
     while True:

@@ -84,3 +84,19 @@ def test_refine_order_improves_an_order_cost_and_keeps_precedences():
     assert best == cost(order) < cost([0, 1, 2, 3, 4])
     # without precedences it reaches the target
     assert refine_order([0, 1, 2, 3, 4], cost, (), time_limit_s=5.0) == (0.0, target)
+
+
+def test_held_karp_names_a_precedence_cycle_or_an_unreachable_leg():
+    from mopor_maniskill.core.planning import PlanningStateError
+    from mopor_maniskill.policies.planner.oracle import ChainProblem
+
+    p = _problem(0, 4, False)
+    cyclic = ChainProblem(p.start, p.cost, (1 << 1, 1 << 0, 0, 0))  # 0 after 1 and 1 after 0
+    with pytest.raises(PlanningStateError, match=r"cycle among chains \[0, 1\]"):
+        held_karp(cyclic)
+    cost = p.cost.copy()
+    cost[:, 3] = np.inf  # no leg can reach chain 3's source
+    start = p.start.copy()
+    start[3] = np.inf
+    with pytest.raises(PlanningStateError, match=r"infinite cost .*reaches: \[3\]"):
+        held_karp(ChainProblem(start, cost, (0, 0, 0, 0)))
