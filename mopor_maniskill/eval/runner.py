@@ -549,14 +549,15 @@ class EpisodeRunner:
         if reason and 0 < self.config.max_failed_carries <= self._failed_carries[oid]:
             self._abandoned.add(oid)
         found = self._after_move(oid, ok=not reason, placed_at=None if reason else np.asarray(goal_fn(), float),
-                                 at_goal=target == "goal")
+                                 at_goal=target == "goal", placed_yaw=yaw if not reason else 0.0)
         return StepRecord(index, kind if target == "goal" else "buffer", oid, target, not reason, reason,
                           travelled, found, (), self._path_since(k0))
 
     def _after_move(self, oid: str | None, ok: bool, placed_at=None, before: set[str] | None = None,
-                    at_goal: bool = False) -> tuple[str, ...]:
-        """Update the world model after a skill: the moved object where it was put (done when it
-        was put at its goal: the place skill checks it settled within 5 cm of the target),
+                    at_goal: bool = False, placed_yaw: float = 0.0) -> tuple[str, ...]:
+        """Update the world model after a skill: the moved object where it was put, at the
+        heading it was put down with (done when it was put at its goal: the place skill checks it
+        settled within 5 cm of the target),
         discoveries (objects unseen in ``before``, default: unseen now, that are seen now)."""
         from mopor_maniskill.skills.primitives import look
 
@@ -574,7 +575,9 @@ class EpisodeRunner:
             o = wm.object(oid)
             if ok and placed_at is not None:
                 size = self.spec.object(oid).size
-                box = Box3D(tuple(float(v) for v in placed_at), tuple(size), 0.0)
+                # the heading matters: an elongated object recorded across its true heading can
+                # seem to overlap a neighbour's goal and re-open a swap that was just resolved
+                box = Box3D(tuple(float(v) for v in placed_at), tuple(size), float(placed_yaw))
                 entry = ObjectEntry(oid, o.label, box.center, box)
                 wm = replace(wm, objects=tuple(replace(x, current=entry, status="done" if at_goal else "visible")
                                                if x.object_id == oid else x for x in wm.objects))

@@ -1,6 +1,6 @@
 """Algorithm 1 end to end in the simulator, and `mopor eval`'s files, on a small split.
 
-One single-room-5 episode (5 objects, a swap pair, 2 partially observable): ``ours`` stepped
+One single-room-5 episode (5 objects at quarter-turn headings, a swap pair, 2 partially observable): ``ours`` stepped
 decision by decision, then a two-method ``run_eval`` whose CSV and summaries are read back.
 """
 
@@ -18,10 +18,11 @@ from mopor_maniskill.eval.driver import EvalRun, EvalRunError, run_eval
 from mopor_maniskill.eval.rows import COLUMNS
 from mopor_maniskill.eval.runner import EpisodeRunner, make_env
 from mopor_maniskill.eval.task import EvalConfig
+from mopor_maniskill.skills.scene import object_yaw
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow]
 
-SPLIT, SEED, INDEX = "single-room-5", 11, 0
+SPLIT, SEED, INDEX = "single-room-5", 11, 2
 CONFIG = EvalConfig()  # 128 px: at 96 px a 6 cm cube on a far shelf is under the pixel threshold
 
 
@@ -35,9 +36,13 @@ def stepped():
     runner.explore_goal()
     runner.observe_current()
     trace = []
+    runner.placed_yaws = []  # per step: (the world model's heading of the moved object, the simulator's)
     while not runner.finished:
         d = runner.decide()
         trace.append((d, runner.execute(d)))
+        oid = d.action.object_id
+        o = runner.wm.object(oid)
+        runner.placed_yaws.append(None if o.current is None else (o.current.box.yaw, object_yaw(env, oid)))
     yield runner, spec, trace
     env.close()
 
@@ -78,6 +83,19 @@ def test_swap_goes_through_a_buffer(stepped):
     assert any(s.kind == "buffer" and s.success for _, s in trace)
 
 
+def test_a_placed_object_is_remembered_at_the_heading_it_was_put_down_with(stepped):
+    # recorded at heading 0 instead, a buffered elongated object can seem to overlap the swap
+    # partner's goal, and the next resolution buffers the partner too (an extra step)
+    runner, _, trace = stepped
+    checked = 0
+    for (_, s), yaws in zip(trace, runner.placed_yaws):
+        if s.kind in ("buffer", "pick-place") and s.success and yaws is not None:
+            diff = (yaws[0] - yaws[1] + math.pi / 2) % math.pi - math.pi / 2  # a box is symmetric under pi
+            assert abs(diff) < 0.05, f"step {s.index} {s.object_id}: remembered yaw {yaws[0]:.2f}, true {yaws[1]:.2f}"
+            checked += 1
+    assert checked >= 1
+
+
 def test_traversal_is_the_sum_of_the_steps(stepped):
     runner, _, trace = stepped
     assert runner.outcome.traversal_m == pytest.approx(sum(s.traversal_m for _, s in trace))
@@ -101,7 +119,7 @@ def test_run_eval_writes_rows_summaries_and_refuses_to_overwrite(local_run):
         got = {r["method"]: r for r in reader}
     assert set(got) == {"oracle", "ours-gt"}
     for r in got.values():
-        assert r["episode_id"] == f"{SPLIT}-s{SEED}-{INDEX:04d}"
+        assert r["episode_id"] == f"{SPLIT}-s{SEED}-0000"  # one episode per split: index 0
         assert r["error"] == "" and r["success"] in ("True", "true", "1")
         # the oracle TTL column is the oracle row's TTL on the same episode
         assert float(r["oracle_ttl_m"]) == pytest.approx(float(got["oracle"]["ttl_m"]))
