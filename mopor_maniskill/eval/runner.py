@@ -597,7 +597,12 @@ class EpisodeRunner:
         return found
 
     def _search(self, a: Search) -> StepRecord:
-        from mopor_maniskill.skills.explore import _groups, look_at_receptacle, look_into
+        from mopor_maniskill.skills.explore import (
+            _groups,
+            look_at_receptacle,
+            look_from_sides,
+            look_into,
+        )
         from mopor_maniskill.skills.primitives import (
             _Tracker,
             close_receptacle,
@@ -637,9 +642,14 @@ class EpisodeRunner:
                 if nav.success:
                     for group in _groups(rec):
                         results.append(open_receptacle(self.ctx, rid, joint=group, sought=sought))
-                        results.extend(look_into(self.ctx, rec, group, sought=sought))
+                        results.extend(look_into(self.ctx, rec, group, sought=sought, sides=False))
                         self.wm = self._observe(self.wm)
                         hit = a.object_id in {o.object_id for o in self.wm.objects if o.status != "unseen"}
+                        if not hit and any(j.name in group and j.kind == "revolute" for j in rec.joints):
+                            # before calling it empty: from the sides, past whatever stands in front
+                            results.extend(look_from_sides(self.ctx, rec, sought=sought))
+                            self.wm = self._observe(self.wm)
+                            hit = a.object_id in {o.object_id for o in self.wm.objects if o.status != "unseen"}
                         results.append(navigate(self.ctx, rid, distance_m=open_stand_distance(rec), sought=sought))
                         results.append(close_receptacle(self.ctx, rid, joint=group, sought=sought))
                         if hit:

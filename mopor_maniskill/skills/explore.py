@@ -3,9 +3,10 @@
 The agent spins at the centre of each room (``spin_headings`` views), then visits the
 receptacles in greedy nearest-first order: it stands in front of each and looks; articulated
 ones are opened one group at a time (all doors of a cabinet together, each drawer alone),
-looked into and closed. Every processed view feeds the context's perceivers, whose memories
-then hold ``O`` and ``R``. Viewpoints come from the episode's rooms and furniture poses (the
-map), not from the objects.
+looked into (behind doors from the front and from each side) and closed, then their open top
+is looked at from diagonally beyond the front corners. Every processed view feeds the
+context's perceivers, whose memories then hold ``O`` and ``R``. Viewpoints come from the
+episode's rooms and furniture poses (the map), not from the objects.
 """
 
 from __future__ import annotations
@@ -14,13 +15,14 @@ import math
 import time
 from dataclasses import dataclass, replace
 
+from mopor_maniskill.core.agent_model import AGENT_RADIUS_M
 from mopor_maniskill.core.world_model import SkillResult
 
 from . import motion
 from .primitives import SkillContext, _Tracker, close_receptacle, navigate, open_receptacle
-from .scene import open_stand_distance, stand_candidates
+from .scene import SWING_MARGIN_M, open_door_clearance, open_stand_distance, stand_candidates
 
-__all__ = ["ExplorationReport", "explore", "look_at_receptacle", "look_into"]
+__all__ = ["ExplorationReport", "explore", "look_at_receptacle", "look_from_sides", "look_into"]
 
 
 @dataclass(frozen=True)
@@ -71,15 +73,73 @@ shelf above hides the back of a lower shelf at close range (a cup deep on a cabi
 shelf is seen from 1.3 m, not from 0.75 m)."""
 
 
-def look_into(ctx: SkillContext, rec, group: tuple[str, ...], sought=()) -> list[SkillResult]:
-    """With ``group`` of ``rec`` open: a close, steep look inside, and behind doors a far one.
-    The far look is optional: where no stand point is reachable it is reported as a look that
-    saw what it saw on the way (its metres still count), not as a failed skill."""
+SIDE_LOOK_M = 0.75
+"""Behind open doors, looks from each side of the front as well, this far out, facing the
+middle: from straight in front an object on a shelf can hide one behind it (a 6 cm peach
+behind a juice bottle on a fridge's top shelf)."""
+
+
+def _side_stands(ctx: SkillContext, rec) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    """Stands level with each front corner of ``rec`` (or, where an open door stands there, as
+    far toward it as clears the door), ``SIDE_LOOK_M`` out: (stand, face) pairs."""
+    w, d = rec.size[0], rec.size[1]
+    q = ctx.env.unwrapped.receptacle_qpos(rec.id)
+    need = AGENT_RADIUS_M + SWING_MARGIN_M
+    out = []
+    for side in (1.0, -1.0):
+        for lx in (side * w / 2, side * w / 4):
+            stand = rec.pose.transform(lx, -d / 2 - SIDE_LOOK_M)
+            if open_door_clearance(rec, stand, q) >= need:
+                out.append((stand, (rec.pose.x, rec.pose.y)))
+                break
+    return out
+
+
+def _optional_looks(ctx: SkillContext, stands, sought=(), max_snap_m: float = 0.2) -> list[SkillResult]:
+    """Looks from ``(stand, face)`` pairs that are extras: an unreachable stand is skipped, and a
+    stand the base does not quite reach counts as a look from where it stopped."""
+    out = []
+    for stand, face in stands:
+        app = ctx.geodesics.approach(stand, max_snap_m=max_snap_m)
+        if app.ok:
+            r = navigate(ctx, app.xy, face=face, sought=sought)
+            out.append(r if r.success else replace(r, skill="look", success=True, reason=""))
+    return out
+
+
+def look_from_sides(ctx: SkillContext, rec, sought=()) -> list[SkillResult]:
+    """With the doors of ``rec`` open: a look from each side of its front (see :data:`SIDE_LOOK_M`)."""
+    return _optional_looks(ctx, _side_stands(ctx, rec), sought)
+
+
+def look_into(ctx: SkillContext, rec, group: tuple[str, ...], sought=(), sides: bool = True) -> list[SkillResult]:
+    """With ``group`` of ``rec`` open: a close, steep look inside, and behind doors a far one and
+    (``sides``) one from each side. The far and side looks are optional: where no stand point is
+    reachable it is reported as a look that saw what it saw on the way (its metres still count),
+    not as a failed skill."""
     out = [navigate(ctx, rec.id, distance_m=0.75, sought=sought)]
     if any(j.name in group and j.kind == "revolute" for j in rec.joints):
         far = navigate(ctx, rec.id, distance_m=FAR_LOOK_M, sought=sought)
         out.append(far if far.success else replace(far, skill="look", success=True, reason=""))
+        if sides:
+            out.extend(look_from_sides(ctx, rec, sought))
     return out
+
+
+TOP_DIAGONAL_M = 0.35
+"""An articulated receptacle's open top is also looked at from beyond each front corner, this far
+out sideways and forward (about 45 degrees off its front), doors closed: its own stands (to open
+and look in) are straight in front, where a tall object hides a flat one behind it (a 4 cm
+flashlight 22 cm behind a 20 cm cereal box on a cabinet is seen from these, not from the front
+corners' line)."""
+
+
+def _top_corner_stands(rec) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    if not any(not s.enclosed and s.z >= rec.size[2] - 0.05 for s in rec.surfaces):
+        return []
+    w, d = rec.size[0], rec.size[1]
+    m = TOP_DIAGONAL_M
+    return [(rec.pose.transform(lx, -d / 2 - m), (rec.pose.x, rec.pose.y)) for lx in (w / 2 + m, -w / 2 - m)]
 
 
 def explore(ctx: SkillContext, spin_headings: int = 8, open_containers: bool = True,
@@ -119,6 +179,7 @@ def explore(ctx: SkillContext, spin_headings: int = 8, open_containers: bool = T
             results.extend(look_into(ctx, rec, group))
             results.append(navigate(ctx, rec.id, distance_m=open_stand_distance(rec)))
             results.append(close_receptacle(ctx, rec.id, joint=group))
+        results.extend(_optional_looks(ctx, _top_corner_stands(rec), max_snap_m=0.3))
     return ExplorationReport(tuple(results), float(sum(r.traversal_m for r in results)),
                              int(sum(r.sim_steps for r in results)), ctx.n_views - views0,
                              time.perf_counter() - t0)

@@ -27,6 +27,7 @@ __all__ = [
     "is_enclosure_open",
     "object_box",
     "object_yaw",
+    "open_door_clearance",
     "open_stand_distance",
     "reach_stand_points",
     "stand_candidates",
@@ -116,6 +117,23 @@ def swing_clearance(rec: ReceptacleSpec, xy) -> float:
             ddy = max(front - travel - py, 0.0, py - front)
             d = math.hypot(ddx, ddy)
         best = min(best, d)
+    return best
+
+
+def open_door_clearance(rec: ReceptacleSpec, xy, qpos) -> float:
+    """Distance (m) from the world point ``xy`` to the receptacle's door panels where they stand
+    now (``qpos``: its joint positions, in ``rec.joints`` order); ``inf`` without doors. Unlike
+    :func:`swing_clearance` this is the doors' present place, e.g. to stand beside an open door
+    without being behind it."""
+    px, py = rec.pose.inverse_transform(float(xy[0]), float(xy[1]))
+    parts = _swept_parts(rec.category, tuple(float(v) for v in rec.size))
+    best = math.inf
+    for part, q in zip(parts, qpos):
+        if part[0] != "revolute":
+            continue
+        _, (hx, hy), r, phi0, sign, _need = part
+        a = phi0 + sign * float(q)
+        best = min(best, _point_segment(px, py, hx, hy, hx + r * math.cos(a), hy + r * math.sin(a)))
     return best
 
 

@@ -8,7 +8,7 @@ from mopor_maniskill.core.agent_model import AGENT_RADIUS_M
 from mopor_maniskill.core.episode import Pose2D, ReceptacleSpec
 from mopor_maniskill.core.furniture import build_furniture
 from mopor_maniskill.core.receptacle_catalog import receptacle_category
-from mopor_maniskill.skills.scene import _swept_parts, clear_of_swing, swing_clearance
+from mopor_maniskill.skills.scene import _swept_parts, clear_of_swing, open_door_clearance, swing_clearance
 
 
 def _rec(category, size, yaw=0.7):
@@ -56,3 +56,17 @@ def test_two_doors_each_sweep_half_the_width_and_drawers_slide_straight_out():
 def test_furniture_without_joints_has_no_swing():
     table = _rec("dining_table", (1.2, 0.8, 0.75))
     assert math.isinf(swing_clearance(table, _at(table, 0.0, -0.4)))
+
+
+def test_an_open_door_panel_is_where_its_angle_puts_it():
+    fridge = _rec("fridge", (0.77, 0.68, 1.7))
+    (kind, (hx, hy), radius, *_), = _swept_parts(fridge.category, fridge.size)
+    # closed, the panel lies along the front: a point 0.5 m in front of its middle is 0.5 m off
+    assert abs(open_door_clearance(fridge, _at(fridge, 0.0, hy - 0.5), [0.0]) - 0.5) < 0.02
+    # open a quarter turn, the panel sticks straight out of the front at the hinge: 0.75 m out
+    # level with the hinge the base is on it; level with the other corner it is a width away
+    q = [math.pi / 2]
+    assert open_door_clearance(fridge, _at(fridge, hx, hy - 0.75), q) < 0.03  # the panel is 4 cm thick
+    assert abs(open_door_clearance(fridge, _at(fridge, -hx, hy - 0.75), q) - 2 * abs(hx)) < 0.02
+    # while the swept region covers both places (the door passes through them)
+    assert not clear_of_swing(fridge, _at(fridge, hx, hy - 0.75))
