@@ -55,8 +55,11 @@ class GenerationError(ValueError):
 class GeneratorConfig:
     """Generator knobs (defaults are the benchmark's)."""
 
-    max_attempts: int = 60
-    """Attempts before giving up on one episode."""
+    max_attempts: int = 200
+    """Attempts before giving up on one episode. An episode is the first attempt that succeeds,
+    so raising this changes no episode that generated before. multi-20-po has a long tail
+    (attempts used, seed 23 episodes 0-19: median 11, 57 and 81 at the top; 60 made its
+    episode 15 a failure of every method)."""
     attempts_per_layout: int = 3
     """Object placements tried in one apartment (and start pose) before a fresh layout."""
     start_candidates: int = 24

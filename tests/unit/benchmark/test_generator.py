@@ -29,6 +29,15 @@ def test_small_splits_hold_every_claim(split, index):
 
 
 @pytest.mark.slow
+def test_an_episode_deep_in_the_attempt_tail_is_generated():
+    # seed 23 multi-20-po episode 15 takes 82 attempts; with 60 it was a GenerationError, a
+    # failure for every method in the table
+    spec = generate_episode("multi-20-po", 23, 15)
+    assert int(spec.generator["attempt"]) >= 60
+    _assert_matches_split(spec, get_split("multi-20-po"))
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("split", [s for s in SPLITS if not s.startswith(("multi-10", "single-room"))])
 def test_every_other_split_holds_every_claim(split):
     spec = generate_episode(split, 11, 0)
