@@ -966,7 +966,14 @@ class Geodesics:
 
     def distance(self, a, b) -> float:
         """Geodesic distance in metres between two world points (``inf`` if unreachable)."""
-        return float(self.distance_matrix(np.array([a, b], dtype=float))[0, 1])
+        d = float(self.distance_matrix(np.array([a, b], dtype=float))[0, 1])
+        if math.isinf(d):  # e.g. a base beside a one-cell strip: see _path_via_cell_centres
+            s, t = self.approach(a), self.approach(b)
+            if s.ok and t.ok and s.component == t.component:
+                via = self._path_via_cell_centres(s, t)
+                if via is not None:
+                    d = via.length_m
+        return d
 
     def path(self, a, b) -> PathResult:
         """The shortest collision-free polyline from ``a`` to ``b`` (see :class:`PathResult`)."""
@@ -985,6 +992,9 @@ class Geodesics:
         dist, pred = dijkstra(m, directed=True, indices=k, return_predecessors=True)
         sink = k + 3
         if not math.isfinite(dist[sink]):
+            via = self._path_via_cell_centres(s, t)
+            if via is not None:
+                return via
             return PathResult(False, math.inf, empty, s, t,
                               f"goal {t.xy} is not reachable from start {s.xy}")
         nodes = [sink]
@@ -993,6 +1003,23 @@ class Geodesics:
         rc = self._corners[0]
         inner = [tuple(self.grid.cell_to_world(rc[i])) for i in reversed(nodes[1:-1])]
         wp = np.array([s.xy, *inner, t.xy], dtype=float)
+        length = float(np.hypot(*np.diff(wp, axis=0).T).sum())
+        return PathResult(True, length, wp, s, t)
+
+    def _path_via_cell_centres(self, s: Approach, t: Approach) -> PathResult | None:
+        """A point near the side of a one-cell-wide free strip can see no corner that the centre
+        of its own (free) cell sees: a base parked there had no path anywhere although its cell
+        is connected. Try once more between the two cells' centres; the short legs inside the
+        end cells are clear since those cells are free."""
+        sc = tuple(float(v) for v in self.grid.cell_to_world(np.array(s.cell)))
+        tc = tuple(float(v) for v in self.grid.cell_to_world(np.array(t.cell)))
+        if (sc, tc) == (s.xy, t.xy):
+            return None
+        inner = self.path(sc, tc)
+        if not inner.reachable:
+            return None
+        pts = [s.xy, *map(tuple, inner.waypoints), t.xy]
+        wp = np.array([p for i, p in enumerate(pts) if i == 0 or p != pts[i - 1]], dtype=float)
         length = float(np.hypot(*np.diff(wp, axis=0).T).sum())
         return PathResult(True, length, wp, s, t)
 

@@ -346,3 +346,19 @@ def test_random_varied_layout_is_seeded_and_connected():
     centres = np.array([r.center for r in a.layout.rooms])
     d = Geodesics(a.grid, max_snap_m=3.0).distance_matrix(centres)
     assert np.isfinite(d).all()
+
+
+def test_a_base_at_the_side_of_a_one_cell_strip_still_has_a_path():
+    # seed 23 multi-10-po episode 15's apartment: the oracle's base picked an object here, beside
+    # a wall in a one-cell-wide free strip; from the exact point no corner was visible, so no
+    # stand and no path was found for four steps in a row although its cell is connected
+    from mopor_maniskill.benchmark.generator import generate_episode
+
+    spec = generate_episode("multi-10-po", 23, 15)
+    grid = M2D.from_episode(spec)
+    here, there = (0.3495679497718811, 6.587806224822), (2.525, 8.425)
+    res = grid.geodesics.path(here, there)
+    assert res.reachable, res.reason
+    assert tuple(res.waypoints[0]) == here and tuple(res.waypoints[-1]) == there
+    assert_path_clear(grid, res.waypoints)
+    assert grid.geodesics.distance(here, there) == pytest.approx(res.length_m)
