@@ -22,7 +22,15 @@ from . import motion
 from .primitives import SkillContext, _Tracker, close_receptacle, navigate, open_receptacle
 from .scene import SWING_MARGIN_M, open_door_clearance, open_stand_distance, stand_candidates
 
-__all__ = ["ExplorationReport", "explore", "look_at_receptacle", "look_from_sides", "look_into"]
+__all__ = [
+    "ExplorationReport",
+    "explore",
+    "look_at_receptacle",
+    "look_from_sides",
+    "look_into",
+    "side_stands",
+    "top_corner_stands",
+]
 
 
 @dataclass(frozen=True)
@@ -79,11 +87,12 @@ middle: from straight in front an object on a shelf can hide one behind it (a 6 
 behind a juice bottle on a fridge's top shelf)."""
 
 
-def _side_stands(ctx: SkillContext, rec) -> list[tuple[tuple[float, float], tuple[float, float]]]:
-    """Stands level with each front corner of ``rec`` (or, where an open door stands there, as
-    far toward it as clears the door), ``SIDE_LOOK_M`` out: (stand, face) pairs."""
+def side_stands(rec, qpos) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    """Stands level with each front corner of ``rec`` (or, where an open door stands there, a
+    quarter width in, if that clears the door), ``SIDE_LOOK_M`` out, with its joints at
+    ``qpos``: (stand, face) pairs; a side with no stand clear of the open door has none."""
     w, d = rec.size[0], rec.size[1]
-    q = ctx.env.unwrapped.receptacle_qpos(rec.id)
+    q = qpos
     need = AGENT_RADIUS_M + SWING_MARGIN_M
     out = []
     for side in (1.0, -1.0):
@@ -109,7 +118,7 @@ def _optional_looks(ctx: SkillContext, stands, sought=(), max_snap_m: float = 0.
 
 def look_from_sides(ctx: SkillContext, rec, sought=()) -> list[SkillResult]:
     """With the doors of ``rec`` open: a look from each side of its front (see :data:`SIDE_LOOK_M`)."""
-    return _optional_looks(ctx, _side_stands(ctx, rec), sought)
+    return _optional_looks(ctx, side_stands(rec, ctx.env.unwrapped.receptacle_qpos(rec.id)), sought)
 
 
 def look_into(ctx: SkillContext, rec, group: tuple[str, ...], sought=(), sides: bool = True) -> list[SkillResult]:
@@ -134,7 +143,9 @@ flashlight 22 cm behind a 20 cm cereal box on a cabinet is seen from these, not 
 corners' line)."""
 
 
-def _top_corner_stands(rec) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+def top_corner_stands(rec) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    """(stand, face) pairs diagonally beyond the front corners of ``rec`` (see
+    :data:`TOP_DIAGONAL_M`), none when it has no open top surface."""
     if not any(not s.enclosed and s.z >= rec.size[2] - 0.05 for s in rec.surfaces):
         return []
     w, d = rec.size[0], rec.size[1]
@@ -179,7 +190,7 @@ def explore(ctx: SkillContext, spin_headings: int = 8, open_containers: bool = T
             results.extend(look_into(ctx, rec, group))
             results.append(navigate(ctx, rec.id, distance_m=open_stand_distance(rec)))
             results.append(close_receptacle(ctx, rec.id, joint=group))
-        results.extend(_optional_looks(ctx, _top_corner_stands(rec), max_snap_m=0.3))
+        results.extend(_optional_looks(ctx, top_corner_stands(rec), max_snap_m=0.3))
     return ExplorationReport(tuple(results), float(sum(r.traversal_m for r in results)),
                              int(sum(r.sim_steps for r in results)), ctx.n_views - views0,
                              time.perf_counter() - t0)

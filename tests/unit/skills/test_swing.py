@@ -4,11 +4,18 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from mopor_maniskill.core.agent_model import AGENT_RADIUS_M
 from mopor_maniskill.core.episode import Pose2D, ReceptacleSpec
 from mopor_maniskill.core.furniture import build_furniture
 from mopor_maniskill.core.receptacle_catalog import receptacle_category
-from mopor_maniskill.skills.scene import _swept_parts, clear_of_swing, open_door_clearance, swing_clearance
+from mopor_maniskill.skills.scene import (
+    _swept_parts,
+    clear_of_swing,
+    open_door_clearance,
+    swing_clearance,
+)
 
 
 def _rec(category, size, yaw=0.7):
@@ -60,7 +67,7 @@ def test_furniture_without_joints_has_no_swing():
 
 def test_an_open_door_panel_is_where_its_angle_puts_it():
     fridge = _rec("fridge", (0.77, 0.68, 1.7))
-    (kind, (hx, hy), radius, *_), = _swept_parts(fridge.category, fridge.size)
+    (_, (hx, hy), *_), = _swept_parts(fridge.category, fridge.size)
     # closed, the panel lies along the front: a point 0.5 m in front of its middle is 0.5 m off
     assert abs(open_door_clearance(fridge, _at(fridge, 0.0, hy - 0.5), [0.0]) - 0.5) < 0.02
     # open a quarter turn, the panel sticks straight out of the front at the hinge: 0.75 m out
@@ -70,3 +77,31 @@ def test_an_open_door_panel_is_where_its_angle_puts_it():
     assert abs(open_door_clearance(fridge, _at(fridge, -hx, hy - 0.75), q) - 2 * abs(hx)) < 0.02
     # while the swept region covers both places (the door passes through them)
     assert not clear_of_swing(fridge, _at(fridge, hx, hy - 0.75))
+
+
+def test_side_looks_behind_an_open_door_stand_clear_of_it():
+    from mopor_maniskill.skills.explore import SIDE_LOOK_M, side_stands
+
+    fridge = _rec("fridge", (0.77, 0.68, 1.7))
+    (_, (hx, _), *_), = _swept_parts(fridge.category, fridge.size)
+    stands = side_stands(fridge, [1.75])  # the door wide open
+    local = [fridge.pose.inverse_transform(*s) for s, _ in stands]
+    free = [lx for lx, _ in local if math.copysign(1, lx) != math.copysign(1, hx)]
+    hinge = [lx for lx, _ in local if math.copysign(1, lx) == math.copysign(1, hx)]
+    assert free == [pytest.approx(-hx)]  # level with the corner away from the hinge
+    # on the hinge side the corner is on the door panel: a quarter width in, or nothing
+    assert all(abs(lx) == pytest.approx(0.77 / 4) for lx in hinge)
+    for (s, face), (_, ly) in zip(stands, local):
+        assert ly == pytest.approx(-0.34 - SIDE_LOOK_M) and face == (fridge.pose.x, fridge.pose.y)
+        assert open_door_clearance(fridge, s, [1.75]) >= AGENT_RADIUS_M + 0.05
+    # with the door shut both corners are free
+    assert len(side_stands(fridge, [0.0])) == 2
+
+
+def test_an_articulated_top_is_looked_at_from_beyond_its_front_corners():
+    from mopor_maniskill.skills.explore import TOP_DIAGONAL_M, top_corner_stands
+
+    cab = _rec("kitchen_cabinet", (0.935, 0.57, 0.855))
+    got = sorted(tuple(round(v, 6) for v in cab.pose.inverse_transform(*s)) for s, _ in top_corner_stands(cab))
+    m = TOP_DIAGONAL_M
+    assert got == sorted([(round(0.4675 + m, 6), round(-0.285 - m, 6)), (round(-0.4675 - m, 6), round(-0.285 - m, 6))])
