@@ -975,7 +975,7 @@ class Geodesics:
                     d = via.length_m
         return d
 
-    def path(self, a, b) -> PathResult:
+    def path(self, a, b, _via_centres: bool = True) -> PathResult:
         """The shortest collision-free polyline from ``a`` to ``b`` (see :class:`PathResult`)."""
         s, t = self.approach(a), self.approach(b)
         empty = np.zeros((0, 2))
@@ -992,7 +992,7 @@ class Geodesics:
         dist, pred = dijkstra(m, directed=True, indices=k, return_predecessors=True)
         sink = k + 3
         if not math.isfinite(dist[sink]):
-            via = self._path_via_cell_centres(s, t)
+            via = self._path_via_cell_centres(s, t) if _via_centres else None
             if via is not None:
                 return via
             return PathResult(False, math.inf, empty, s, t,
@@ -1015,7 +1015,7 @@ class Geodesics:
         tc = tuple(float(v) for v in self.grid.cell_to_world(np.array(t.cell)))
         if (sc, tc) == (s.xy, t.xy):
             return None
-        inner = self.path(sc, tc)
+        inner = self.path(sc, tc, _via_centres=False)
         if not inner.reachable:
             return None
         pts = [s.xy, *map(tuple, inner.waypoints), t.xy]
