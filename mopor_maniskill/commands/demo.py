@@ -44,7 +44,9 @@ class DemoArgs:
     split: str = "multi-10-po"
     """Benchmark split of the episode (see `mopor generate --help`)."""
     seed: int = 0
-    """Generator seed (the episode is index 0 of the split for this seed)."""
+    """Generator seed."""
+    index: int = 0
+    """Episode index in the split for this seed: the episode of that `mopor eval` row."""
     method: str = "ours"
     """Method to run (see `mopor eval methods`)."""
     camera: int = 128
@@ -96,13 +98,13 @@ def run_demo(args: DemoArgs, log=print) -> dict:
         (out / name).unlink(missing_ok=True)
     written: dict[str, str] = {}
 
-    log(f"[demo] generating {args.split} episode 0 of seed {args.seed}")
-    spec = generate_episode(args.split, args.seed, 0)
+    log(f"[demo] generating {args.split} episode {args.index} of seed {args.seed}")
+    spec = generate_episode(args.split, args.seed, args.index)
     (out / "episode.json").write_text(spec.to_json())
     written["episode"] = str(out / "episode.json")
     written["topdown_map"] = save_topdown(spec, out / "topdown_map.png", phase="both")
 
-    task = EvalTask(args.split, args.seed, 0, args.method, config, git_sha=git_sha())
+    task = EvalTask(args.split, args.seed, args.index, args.method, config, git_sha=git_sha())
     env = make_env(spec, config, video=args.video)
     try:
         if args.video:

@@ -33,9 +33,12 @@ def test_demo_writes_csv_summary_pictures_and_videos(tmp_path):
     pts = np.concatenate([np.asarray(st["path"], float).reshape(-1, 2) for st in d["steps"]])
     assert len(pts) > 10 and np.linalg.norm(np.diff(pts, axis=0), axis=1).max() < 0.2
     assert float(rows[0]["traversal_m"]) == pytest.approx(sum(st["traversal_m"] for st in d["steps"]), abs=0.01)
-    # a second run into the same folder replaces the demo's files instead of refusing
-    s2 = run_demo(DemoArgs(out=tmp_path, split="single-room-5", seed=11, camera=64, video=False),
+    # a second run into the same folder replaces the demo's files instead of refusing; --index
+    # picks the episode (the same one as that row of `mopor eval`)
+    s2 = run_demo(DemoArgs(out=tmp_path, split="single-room-5", seed=11, index=1, camera=64, video=False),
                   log=lambda *_: None)
     with open(tmp_path / "episodes.csv") as f:
-        assert len(list(csv.DictReader(f))) == 1
+        rows2 = list(csv.DictReader(f))
+        assert len(rows2) == 1
+    assert s2["episode_id"] == rows2[0]["episode_id"] == "single-room-5-s11-0001"
     assert "ego_video" not in s2["files"]
