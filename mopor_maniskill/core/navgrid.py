@@ -932,6 +932,7 @@ class Geodesics:
             out[srcs] = dijkstra(m, directed=True, indices=k + srcs)[:, k + n:]
             out = np.minimum(out, out.T)   # exact symmetry despite float summation order
             out[_same_points(apps, apps)] = 0.0
+            self._fill_gaps(out, apps, apps, symmetric=True)
         np.fill_diagonal(out, 0.0)
         return out
 
@@ -947,6 +948,7 @@ class Geodesics:
         n = len(apps)
         d = dijkstra(m, directed=True, indices=k)[k + n + 1:]
         d[[a.ok and a.xy == apps[0].xy for a in apps[1:]]] = 0.0
+        self._fill_gaps(d[None], apps[:1], apps[1:])
         return d
 
     def pairwise(self, a, b) -> np.ndarray:
@@ -962,18 +964,27 @@ class Geodesics:
             total = len(apps)
             out[srcs] = dijkstra(m, directed=True, indices=k + srcs)[:, k + total + n:]
             out[_same_points(apps[:n], apps[n:])] = 0.0
+            self._fill_gaps(out, apps[:n], apps[n:])
         return out
 
     def distance(self, a, b) -> float:
         """Geodesic distance in metres between two world points (``inf`` if unreachable)."""
-        d = float(self.distance_matrix(np.array([a, b], dtype=float))[0, 1])
-        if math.isinf(d):  # e.g. a base beside a one-cell strip: see _path_via_cell_centres
-            s, t = self.approach(a), self.approach(b)
-            if s.ok and t.ok and s.component == t.component:
-                via = self._path_via_cell_centres(s, t)
-                if via is not None:
-                    d = via.length_m
-        return d
+        return float(self.distance_matrix(np.array([a, b], dtype=float))[0, 1])
+
+    def _fill_gaps(self, out: np.ndarray, rows: Sequence[Approach], cols: Sequence[Approach],
+                   symmetric: bool = False) -> None:
+        """Fill, in place, an infinite distance between two points of one free component by
+        the cell-centre retry of :meth:`_path_via_cell_centres` (e.g. a base beside a one-cell
+        strip), so every query method agrees with :meth:`path`."""
+        for i, j in zip(*np.nonzero(np.isinf(out))):
+            s, t = rows[i], cols[j]
+            if (symmetric and j < i) or not (s.ok and t.ok) or s.component != t.component:
+                continue
+            via = self._path_via_cell_centres(s, t)
+            if via is not None:
+                out[i, j] = via.length_m
+                if symmetric:
+                    out[j, i] = via.length_m
 
     def path(self, a, b, _via_centres: bool = True) -> PathResult:
         """The shortest collision-free polyline from ``a`` to ``b`` (see :class:`PathResult`)."""

@@ -362,3 +362,20 @@ def test_a_base_at_the_side_of_a_one_cell_strip_still_has_a_path():
     assert tuple(res.waypoints[0]) == here and tuple(res.waypoints[-1]) == there
     assert_path_clear(grid, res.waypoints)
     assert grid.geodesics.distance(here, there) == pytest.approx(res.length_m)
+
+
+def test_every_distance_query_agrees_with_the_path_beside_a_one_cell_strip():
+    # the planners rank and order by pairwise/distance_matrix; before the cell-centre retry
+    # reached them they saw an infinite leg where path() found one
+    from mopor_maniskill.benchmark.generator import generate_episode
+
+    spec = generate_episode("multi-10-po", 23, 15)
+    geo = M2D.from_episode(spec).geodesics
+    here, there = (0.3495679497718811, 6.587806224822), (2.525, 8.425)
+    length = geo.path(here, there).length_m
+    pts = np.array([here, there])
+    assert geo.distance_matrix(pts)[0, 1] == pytest.approx(length)
+    assert geo.distance_matrix(pts)[1, 0] == pytest.approx(length)
+    assert geo.pairwise(pts[:1], pts[1:])[0, 0] == pytest.approx(length)
+    assert geo.pairwise(pts[1:], pts[:1])[0, 0] == pytest.approx(length)
+    assert geo.distances_from(here, pts[1:])[0] == pytest.approx(length)
