@@ -27,6 +27,7 @@ from .scene import (
     clear_of_swing,
     gt_boxes,
     is_enclosure_open,
+    occupant_at,
     reach_stand_points,
     stand_candidates,
     support_of,
@@ -420,7 +421,8 @@ def pick(ctx: SkillContext, object_id: str, settle_steps: int = 3) -> SkillResul
 def place(ctx: SkillContext, object_id: str, position, yaw: float = 0.0, tolerance_m: float = 0.05,
           settle_steps: int = 25, still_steps: int = 15) -> SkillResult:
     """Release the held ``object_id`` just above ``position`` (box centre); it must settle within
-    ``tolerance_m`` of it and then stay put."""
+    ``tolerance_m`` of it and then stay put. A target another object occupies fails (nothing is
+    released): see :func:`~mopor_maniskill.skills.scene.occupant_at`."""
     t = _Tracker(ctx)
     u = ctx.env.unwrapped
     if u.held_object != object_id:
@@ -433,6 +435,9 @@ def place(ctx: SkillContext, object_id: str, position, yaw: float = 0.0, toleran
     sup = support_of(ctx.env, object_id, position=target)
     if sup is not None and not is_enclosure_open(ctx.env, *sup):
         return t.result("place", False, f"target is inside closed {sup[0]} ({sup[1]})")
+    blocker = occupant_at(ctx.env, object_id, target, yaw)
+    if blocker is not None:
+        return t.result("place", False, f"target is occupied by {blocker}")
     u.detach(tuple(float(v) for v in target + np.array([0, 0, 0.005])), float(yaw))
     motion.hold(ctx.env, settle_steps, on_step=t.on_step)
     p1 = u.object_positions()[object_id]

@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from mopor_maniskill.core.agent_model import AGENT_RADIUS_M, REACH_M
-from mopor_maniskill.core.boxes import Box3D
+from mopor_maniskill.core.boxes import Box3D, BoxArray, boxes_overlap_matrix
 from mopor_maniskill.core.episode import EpisodeSpec, ReceptacleSpec
 
 __all__ = [
@@ -24,6 +24,7 @@ __all__ = [
     "clear_of_swing",
     "enclosure_joints",
     "gt_boxes",
+    "occupant_at",
     "is_enclosure_open",
     "object_box",
     "object_yaw",
@@ -151,6 +152,28 @@ def object_box(env, object_id: str, position=None) -> Box3D:
     u = env.unwrapped
     p = u.object_positions()[object_id] if position is None else position
     return Box3D(tuple(float(v) for v in p), tuple(u.episode_spec.object(object_id).size), object_yaw(env, object_id))
+
+
+PLACE_PENETRATION_M = 0.03
+"""How far a released object may interpenetrate another one: more is an occupied spot, not a
+graze (goal footprints keep 3 cm gaps, so a perceived goal a few cm off does not trip it)."""
+
+
+def occupant_at(env, object_id: str, position, yaw: float,
+                tol_m: float = PLACE_PENETRATION_M) -> str | None:
+    """The other object (not the held one) whose simulator box the box of ``object_id`` released
+    at ``position``/``yaw`` would penetrate by more than ``tol_m``, or None. Releasing an object
+    into another one would let the physics shove the occupant aside: a swap solved without a
+    buffer, which no robot could do."""
+    u = env.unwrapped
+    others = [o for o in u.object_positions() if o not in (object_id, u.held_object)]
+    if not others:
+        return None
+    size = tuple(u.episode_spec.object(object_id).size)
+    box = Box3D(tuple(float(v) for v in np.asarray(position, dtype=float).reshape(3)), size, float(yaw))
+    hit = boxes_overlap_matrix(BoxArray.from_boxes([box]),
+                               BoxArray.from_boxes([object_box(env, o) for o in others]), tol_m=tol_m)[0]
+    return next((o for o, h in zip(others, hit) if h), None)
 
 
 def gt_boxes(env) -> dict[str, Box3D]:

@@ -140,3 +140,25 @@ def test_an_object_left_on_the_route_is_discovered(env):
     assert res.success, res.reason
     assert obj.id in res.seen_objects
     assert set(res.seen_empty_receptacles) <= set(res.seen_receptacles)
+
+
+def test_a_place_onto_a_spot_another_object_occupies_fails_and_releases_nothing(env):
+    # releasing into an object would let the physics shove it aside: a swap without a buffer
+    env.reset()
+    ctx = SkillContext(env)
+    u = env.unwrapped
+    spec = ctx.spec
+    free = [o for o in spec.objects
+            if support_of(env, o.id) is not None and not spec.receptacle(o.current.receptacle_id)
+            .surface(o.current.surface_id).enclosed]
+    carried, occupant = free[0], free[1]
+    assert navigate(ctx, carried.id).success
+    assert pick(ctx, carried.id).success
+    spot = u.object_positions()[occupant.id].copy()
+    from mopor_maniskill.skills.tidy import _navigate_to_place
+    assert _navigate_to_place(ctx, (occupant.current.receptacle_id, occupant.current.surface_id), spot).success
+    res = place(ctx, carried.id, spot)
+    assert not res.success and res.reason == f"target is occupied by {occupant.id}"
+    assert u.held_object == carried.id
+    motion.hold(env, 10)
+    assert np.linalg.norm(u.object_positions()[occupant.id] - spot) < 0.01
