@@ -111,6 +111,10 @@ class EpisodeOutcome:
     steps: list[StepRecord] = field(default_factory=list)
 
 
+CLEARED_GOAL_M = 0.3
+"""An object given up after failed carries is tried again once another object is carried away
+from within this distance of its goal (what blocked it may have been that object)."""
+
 # ------------------------------------------------------------------------ shared policies
 _UODM = None
 _PLANNERS: dict[str, object] = {}
@@ -509,6 +513,7 @@ class EpisodeRunner:
         self.outcome.n_steps += 1
         run = _Run(self.ctx)
         reason = ""
+        was = self.wm.object(oid).current
         if target == "buffer":
             rg = self._oracle_buffers.get(oid)
             if rg is None and res is not None:
@@ -548,10 +553,25 @@ class EpisodeRunner:
             self._missed_goal.discard(oid)
         if reason and 0 < self.config.max_failed_carries <= self._failed_carries[oid]:
             self._abandoned.add(oid)
+        if not reason and was is not None:
+            self._retry_cleared_goals(was.centroid)
         found = self._after_move(oid, ok=not reason, placed_at=None if reason else np.asarray(goal_fn(), float),
                                  at_goal=target == "goal", placed_yaw=yaw if not reason else 0.0)
         return StepRecord(index, kind if target == "goal" else "buffer", oid, target, not reason, reason,
                           travelled, found, (), self._path_since(k0))
+
+    def _retry_cleared_goals(self, xyz, radius_m: float = CLEARED_GOAL_M) -> None:
+        """An object was just carried away from ``xyz``: objects given up after failed carries
+        whose goal lies within ``radius_m`` get another chance (seed 31 multi-10-po ep 11: a
+        cereal box toppled three times over a marker hidden on its goal; the marker was found and
+        moved next, but the box stayed given up)."""
+        for a in sorted(self._abandoned):
+            if self._failed_carries.get(a, 0) < max(self.config.max_failed_carries, 1):
+                continue  # given up for another reason (not found)
+            g = self.wm.object(a).goal.centroid
+            if math.dist(g[:2], xyz[:2]) <= radius_m and abs(g[2] - xyz[2]) <= radius_m:
+                self._abandoned.discard(a)
+                self._failed_carries[a] = 0
 
     def _after_move(self, oid: str | None, ok: bool, placed_at=None, before: set[str] | None = None,
                     at_goal: bool = False, placed_yaw: float = 0.0) -> tuple[str, ...]:

@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from mopor_maniskill.core.agent_model import AGENT_RADIUS_M, REACH_M
-from mopor_maniskill.core.boxes import Box3D, BoxArray, boxes_overlap_matrix
+from mopor_maniskill.core.boxes import Box3D, BoxArray, boxes_overlap_matrix, points_in_footprints
 from mopor_maniskill.core.episode import EpisodeSpec, ReceptacleSpec
 
 __all__ = [
@@ -25,6 +25,7 @@ __all__ = [
     "enclosure_joints",
     "gt_boxes",
     "occupant_at",
+    "occupant_of",
     "is_enclosure_open",
     "object_box",
     "object_yaw",
@@ -161,19 +162,30 @@ graze (goal footprints keep 3 cm gaps, so a perceived goal a few cm off does not
 
 def occupant_at(env, object_id: str, position, yaw: float,
                 tol_m: float = PLACE_PENETRATION_M) -> str | None:
-    """The other object (not the held one) whose simulator box the box of ``object_id`` released
-    at ``position``/``yaw`` would penetrate by more than ``tol_m``, or None. Releasing an object
-    into another one would let the physics shove the occupant aside: a swap solved without a
-    buffer, which no robot could do."""
+    """The other object (not the held one) occupying the spot where ``object_id`` would be
+    released at ``position``/``yaw`` (simulator boxes, see :func:`occupant_of`), or None.
+    Releasing an object into another one would let the physics shove the occupant aside, a swap
+    solved without a buffer that no robot could do, or tip the released object over."""
     u = env.unwrapped
-    others = [o for o in u.object_positions() if o not in (object_id, u.held_object)]
-    if not others:
-        return None
+    others = {o: object_box(env, o) for o in u.object_positions() if o not in (object_id, u.held_object)}
     size = tuple(u.episode_spec.object(object_id).size)
     box = Box3D(tuple(float(v) for v in np.asarray(position, dtype=float).reshape(3)), size, float(yaw))
-    hit = boxes_overlap_matrix(BoxArray.from_boxes([box]),
-                               BoxArray.from_boxes([object_box(env, o) for o in others]), tol_m=tol_m)[0]
-    return next((o for o, h in zip(others, hit) if h), None)
+    return occupant_of(box, others, tol_m)
+
+
+def occupant_of(box: Box3D, others: dict[str, Box3D], tol_m: float = PLACE_PENETRATION_M) -> str | None:
+    """The first of ``others`` that occupies ``box``: the two overlap in height and either
+    interpenetrate by more than ``tol_m`` or one's centre lies in the other's footprint (a thin
+    marker under a cereal box never penetrates 3 cm, yet topples it)."""
+    if not others:
+        return None
+    ids = list(others)
+    mine, theirs = BoxArray.from_boxes([box]), BoxArray.from_boxes([others[o] for o in ids])
+    deep = boxes_overlap_matrix(mine, theirs, tol_m=tol_m)[0]
+    touch = boxes_overlap_matrix(mine, theirs, tol_m=1e-3)[0]
+    centred = points_in_footprints(theirs.center[:, :2], mine)[:, 0] | \
+        points_in_footprints(mine.center[:, :2], theirs)[0]
+    return next((o for o, d, t, c in zip(ids, deep, touch, centred) if d or (t and c)), None)
 
 
 def gt_boxes(env) -> dict[str, Box3D]:
