@@ -254,7 +254,10 @@ def _resolve_target(ctx: SkillContext, target, distance_m: float | None = None):
             sup = support_of(ctx.env, target)
             reach_xy = (float(p[0]), float(p[1]))
             if sup is None:
-                return reach_xy, reach_xy, ""  # not on furniture (floor): drive next to it
+                # not on furniture (e.g. dropped on the floor): stop beside it, not on it (a base
+                # driven onto it shoves it along and stops short, every time)
+                near = _free_point_near(ctx, reach_xy)
+                return (near[0] if near is not None else reach_xy), reach_xy, ""
             # the stand rule the oracle's StandPointMetric plans with; the nearest one is taken below
             cands = [(s, reach_xy) for s in reach_stand_points(ctx.geodesics, spec.receptacle(sup[0]), reach_xy)]
             fallback = []

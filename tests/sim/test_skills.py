@@ -162,3 +162,27 @@ def test_a_place_onto_a_spot_another_object_occupies_fails_and_releases_nothing(
     assert u.held_object == carried.id
     motion.hold(env, 10)
     assert np.linalg.norm(u.object_positions()[occupant.id] - spot) < 0.01
+
+
+def test_an_object_on_the_floor_is_driven_up_to_not_onto_and_picked(env):
+    # the base used to drive to the object's own centre, shove it along and stop short, every try
+    env.reset()
+    ctx = SkillContext(env)
+    u = env.unwrapped
+    spec = ctx.spec
+    start = motion.base_pose(env)
+    room = max(spec.layout.rooms, key=lambda r: math.hypot(r.center[0] - start[0], r.center[1] - start[1]))
+    spot = ctx.geodesics.approach(room.center).xy
+    obj = min(spec.objects, key=lambda o: o.size[2])
+    u.attach(obj.id)
+    u.detach((float(spot[0]), float(spot[1]), obj.size[2] / 2 + 0.01), 0.0)
+    motion.hold(env, 10)
+    assert support_of(env, obj.id) is None
+    before = u.object_positions()[obj.id].copy()
+    res = navigate(ctx, obj.id)
+    assert res.success, res.reason
+    base = motion.base_pose(env)
+    assert np.linalg.norm(u.object_positions()[obj.id] - before) < 0.01  # not pushed
+    assert 0.3 <= math.hypot(base[0] - before[0], base[1] - before[1])
+    got = pick(ctx, obj.id)
+    assert got.success, got.reason
