@@ -81,6 +81,13 @@ shelf above hides the back of a lower shelf at close range (a cup deep on a cabi
 shelf is seen from 1.3 m, not from 0.75 m)."""
 
 
+DRAWER_FAR_M = 0.75
+"""An open drawer is also looked into from this far beyond its pulled-out front: from the near
+stand (0.75 m before the closed front) a low drawer's contents lie at the bottom edge of the view
+(a 5.7 cm cube in a TV stand's bottom drawer: 0 or 15 pixels with a few cm of difference in the
+stand, 16 from 20 cm farther back)."""
+
+
 SIDE_LOOK_M = 0.75
 """Behind open doors, looks from each side of the front as well, this far out, facing the
 middle: from straight in front an object on a shelf can hide one behind it (a 6 cm peach
@@ -122,11 +129,16 @@ def look_from_sides(ctx: SkillContext, rec, sought=()) -> list[SkillResult]:
 
 
 def look_into(ctx: SkillContext, rec, group: tuple[str, ...], sought=(), sides: bool = True) -> list[SkillResult]:
-    """With ``group`` of ``rec`` open: a close, steep look inside, and behind doors a far one and
-    (``sides``) one from each side. The far and side looks are optional: where no stand point is
+    """With ``group`` of ``rec`` open: a close, steep look inside, then past an open drawer's front
+    (:data:`DRAWER_FAR_M`), and behind doors a far one and (``sides``) one from each side. The
+    far and side looks are optional: where no stand point is
     reachable it is reported as a look that saw what it saw on the way (its metres still count),
     not as a failed skill."""
     out = [navigate(ctx, rec.id, distance_m=0.75, sought=sought)]
+    travel = max((j.upper for j in rec.joints if j.name in group and j.kind == "prismatic"), default=0.0)
+    if travel > 0:
+        far = navigate(ctx, rec.id, distance_m=DRAWER_FAR_M + travel, sought=sought)
+        out.append(far if far.success else replace(far, skill="look", success=True, reason=""))
     if any(j.name in group and j.kind == "revolute" for j in rec.joints):
         far = navigate(ctx, rec.id, distance_m=FAR_LOOK_M, sought=sought)
         out.append(far if far.success else replace(far, skill="look", success=True, reason=""))

@@ -186,3 +186,28 @@ def test_an_object_on_the_floor_is_driven_up_to_not_onto_and_picked(env):
     assert 0.3 <= math.hypot(base[0] - before[0], base[1] - before[1])
     got = pick(ctx, obj.id)
     assert got.success, got.reason
+
+
+def test_a_cube_in_a_low_drawer_is_seen_from_past_the_open_drawer_front():
+    # seed 37 multi-20-po ep 1: from the near stand a TV stand's bottom drawer holds its contents
+    # at the bottom edge of the view, and the goal-state exploration missed a 5.7 cm cube there
+    from mopor_maniskill.benchmark.generator import generate_episode
+    from mopor_maniskill.perception import PerceptionConfig
+    from mopor_maniskill.skills.explore import look_into
+    from mopor_maniskill.skills.primitives import Perceiver
+
+    spec = generate_episode("multi-20-po", 37, 1)
+    e = gym.make("MoPOR-Rearrange-v1", episode=spec.to_dict(), obs_mode="rgb+depth+segmentation",
+                 control_mode="pd_base_pos", camera_width=128, camera_height=128)
+    try:
+        e.reset(options={"phase": "goal"})
+        ctx = SkillContext(e, perceivers=[Perceiver(PerceptionConfig(mode="gt"), spec)])
+        rid = "living_room_0/tv_stand_0"
+        rec = spec.receptacle(rid)
+        assert navigate(ctx, rid, distance_m=open_stand_distance(rec)).success
+        assert open_receptacle(ctx, rid, joint=("drawer_0_joint",)).success
+        looks = look_into(ctx, rec, ("drawer_0_joint",))
+        assert len(looks) == 2 and all(r.success for r in looks)
+        assert "rubiks_cube_0" in looks[-1].seen_objects
+    finally:
+        e.close()
