@@ -110,13 +110,19 @@ def test_pick_in_closed_fridge_fails_until_opened_then_place_settles(env):
     assert support_of(env, inside.id) == (rid, sid)
 
 
-def test_an_object_left_on_the_route_is_discovered(env):
+def _reset_with_farthest_room(env):
+    """A reset env's skill context, the base's start pose and the room farthest from it."""
     env.reset()
     ctx = SkillContext(env)
+    start = motion.base_pose(env)
+    far = max(ctx.spec.layout.rooms, key=lambda r: math.hypot(r.center[0] - start[0], r.center[1] - start[1]))
+    return ctx, start, far
+
+
+def test_an_object_left_on_the_route_is_discovered(env):
+    ctx, start, far = _reset_with_farthest_room(env)
     u = env.unwrapped
     spec = ctx.spec
-    start = motion.base_pose(env)
-    far = max(spec.layout.rooms, key=lambda r: math.hypot(r.center[0] - start[0], r.center[1] - start[1]))
     path = ctx.geodesics.path((float(start[0]), float(start[1])), ctx.geodesics.approach(far.center).xy)
     # drop an object on the floor beside the middle of the route, out of the start view
     wps = path.waypoints
@@ -166,12 +172,9 @@ def test_a_place_onto_a_spot_another_object_occupies_fails_and_releases_nothing(
 
 def test_an_object_on_the_floor_is_driven_up_to_not_onto_and_picked(env):
     # the base used to drive to the object's own centre, shove it along and stop short, every try
-    env.reset()
-    ctx = SkillContext(env)
+    ctx, _start, room = _reset_with_farthest_room(env)
     u = env.unwrapped
     spec = ctx.spec
-    start = motion.base_pose(env)
-    room = max(spec.layout.rooms, key=lambda r: math.hypot(r.center[0] - start[0], r.center[1] - start[1]))
     spot = ctx.geodesics.approach(room.center).xy
     obj = min(spec.objects, key=lambda o: o.size[2])
     u.attach(obj.id)
