@@ -131,9 +131,8 @@ def look_from_sides(ctx: SkillContext, rec, sought=()) -> list[SkillResult]:
 def look_into(ctx: SkillContext, rec, group: tuple[str, ...], sought=(), sides: bool = True) -> list[SkillResult]:
     """With ``group`` of ``rec`` open: a close, steep look inside, then past an open drawer's front
     (:data:`DRAWER_FAR_M`), and behind doors a far one and (``sides``) one from each side. The
-    far and side looks are optional: where no stand point is
-    reachable it is reported as a look that saw what it saw on the way (its metres still count),
-    not as a failed skill."""
+    far and side looks are optional: where no stand point is reachable it is reported as a look
+    that saw what it saw on the way (its metres still count), not as a failed skill."""
     out = [navigate(ctx, rec.id, distance_m=0.75, sought=sought)]
     travel = max((j.upper for j in rec.joints if j.name in group and j.kind == "prismatic"), default=0.0)
     if travel > 0:
