@@ -228,6 +228,15 @@ class M2D:
         """The same obstacles inflated by another radius."""
         return M2D(self.origin_xy, self.resolution_m, self.occupied, agent_radius_m)
 
+    def with_footprints(self, footprints: Iterable[Footprint]) -> M2D:
+        """The same grid with ``footprints`` added as obstacles (e.g. open doors standing out of
+        their receptacles' closed footprints); cells outside the grid are ignored."""
+        occ = self.occupied.copy()
+        r = _Raster(self.origin_xy, self.resolution_m, occ.shape)
+        for fp in footprints:
+            r.fill_polygon(occ, fp.corners())
+        return M2D(self.origin_xy, self.resolution_m, occ, self.agent_radius_m)
+
     # -------------------------------------------------------------- constructors
     @classmethod
     def empty(cls, bounds_xy: tuple[float, float, float, float], *,

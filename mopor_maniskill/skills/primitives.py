@@ -15,7 +15,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 
 from mopor_maniskill.core.episode import EpisodeSpec
-from mopor_maniskill.core.navgrid import M2D
+from mopor_maniskill.core.navgrid import M2D, Geodesics
 from mopor_maniskill.core.world_model import SkillResult
 from mopor_maniskill.perception import CameraFrame, PerceptionConfig, SceneMemory, detect
 
@@ -28,13 +28,14 @@ from .scene import (
     gt_boxes,
     is_enclosure_open,
     occupant_at,
+    open_door_footprints,
     reach_stand_points,
     stand_candidates,
     support_of,
 )
 
-__all__ = ["Perceiver", "SkillContext", "close_receptacle", "look", "navigate", "open_receptacle", "pick",
-           "place", "receptacle_contains"]
+__all__ = ["Perceiver", "SkillContext", "close_receptacle", "doors_drawn_in", "look", "navigate",
+           "open_receptacle", "pick", "place", "receptacle_contains"]
 
 
 class Perceiver:
@@ -176,13 +177,14 @@ def look(ctx: SkillContext, sought: Iterable[str] = ()) -> SkillResult:
 
 
 def navigate(ctx: SkillContext, target, face=None, sought: Iterable[str] = (), max_steps: int = 6000,
-             distance_m: float | None = None) -> SkillResult:
+             distance_m: float | None = None, geodesics: Geodesics | None = None) -> SkillResult:
     """Drive along the geodesic path to ``target`` and turn to ``face``.
 
     ``target``: an ``(x, y)`` point, a receptacle id (stand ``distance_m`` in front of it) or an
     object id (stand beside its receptacle within reach). ``face``: a point to look at (default:
-    the target receptacle or object). Metres travelled are summed from the base poses; a base
-    that stops short (snagged) re-plans once from where it is.
+    the target receptacle or object). ``geodesics``: plan the drive on this map instead of the
+    context's (e.g. one with open doors drawn in). Metres travelled are summed from the base
+    poses; a base that stops short (snagged) re-plans once from where it is.
     """
     t = _Tracker(ctx)
     goal_xy, face_xy, why = _resolve_target(ctx, target, distance_m)
@@ -190,8 +192,15 @@ def navigate(ctx: SkillContext, target, face=None, sought: Iterable[str] = (), m
         return t.result("navigate", False, why, sought=sought)
     if face is not None:
         face_xy = (float(face[0]), float(face[1]))
+    geo = ctx.geodesics if geodesics is None else geodesics
     pose = motion.base_pose(ctx.env)
-    path = ctx.geodesics.path((float(pose[0]), float(pose[1])), goal_xy)
+    if geodesics is None and isinstance(target, str) and target in {o.id for o in ctx.spec.objects}:
+        # to an object behind an open door: round the door where there is a way (see doors_drawn_in)
+        sup = support_of(ctx.env, target)
+        around = doors_drawn_in(ctx, sup[0]) if sup is not None else None
+        if around is not None and around.path((float(pose[0]), float(pose[1])), goal_xy).reachable:
+            geo = around
+    path = geo.path((float(pose[0]), float(pose[1])), goal_xy)
     if not path.reachable:
         return t.result("navigate", False, f"no path to {target!r}: {path.reason}", sought=sought)
     travelled, res = 0.0, None
@@ -202,7 +211,7 @@ def navigate(ctx: SkillContext, target, face=None, sought: Iterable[str] = (), m
         if res.reached or attempt == 1:
             break
         pose = motion.base_pose(ctx.env)
-        path = ctx.geodesics.path((float(pose[0]), float(pose[1])), goal_xy)
+        path = geo.path((float(pose[0]), float(pose[1])), goal_xy)
         if not path.reachable:
             break
     if face_xy is not None:
@@ -220,6 +229,17 @@ def navigate(ctx: SkillContext, target, face=None, sought: Iterable[str] = (), m
 def motion_speed_m_step(ctx: SkillContext, speed_m_s: float = 1.0) -> float:
     """Metres the base target advances per control step at ``speed_m_s``."""
     return speed_m_s / ctx.env.unwrapped.control_freq
+
+
+def doors_drawn_in(ctx: SkillContext, receptacle_id: str) -> Geodesics | None:
+    """Geodesics on the episode's map with the receptacle's open door panels drawn in as
+    obstacles, or None when none of its doors stands open: a base driven into an open door
+    pushes it shut (from outside) and the pick or place behind it then fails."""
+    rec = ctx.spec.receptacle(receptacle_id)
+    if not rec.articulated:
+        return None
+    doors = open_door_footprints(rec, ctx.env.unwrapped.receptacle_qpos(rec.id))
+    return ctx.grid.with_footprints(doors).geodesics if doors else None
 
 
 def _resolve_target(ctx: SkillContext, target, distance_m: float | None = None):

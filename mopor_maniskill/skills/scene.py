@@ -13,7 +13,8 @@ import numpy as np
 
 from mopor_maniskill.core.agent_model import AGENT_RADIUS_M, REACH_M
 from mopor_maniskill.core.boxes import Box3D, BoxArray, boxes_overlap_matrix, points_in_footprints
-from mopor_maniskill.core.episode import EpisodeSpec, ReceptacleSpec
+from mopor_maniskill.core.episode import EpisodeSpec, Pose2D, ReceptacleSpec
+from mopor_maniskill.core.navgrid import Footprint
 
 __all__ = [
     "HOLD_FORWARD_M",
@@ -30,6 +31,7 @@ __all__ = [
     "occupant_at",
     "occupant_of",
     "open_door_clearance",
+    "open_door_footprints",
     "open_stand_distance",
     "reach_stand_points",
     "stand_candidates",
@@ -137,6 +139,27 @@ def open_door_clearance(rec: ReceptacleSpec, xy, qpos) -> float:
         a = phi0 + sign * float(q)
         best = min(best, _point_segment(px, py, hx, hy, hx + r * math.cos(a), hy + r * math.sin(a)))
     return best
+
+
+DOOR_PANEL_DEPTH_M = 0.06
+"""Thickness given to an open door panel drawn into a navigation map (the panels are 4 cm)."""
+
+
+def open_door_footprints(rec: ReceptacleSpec, qpos, min_fraction: float = 0.2) -> list[Footprint]:
+    """The receptacle's door panels that stand open (past ``min_fraction`` of their travel) at
+    joint positions ``qpos`` (``rec.joints`` order), as floor obstacles
+    (:class:`~mopor_maniskill.core.navgrid.Footprint`, world frame) for a map to plan a drive
+    with: a base driven into an open door pushes it (shut, from the outside)."""
+    out = []
+    parts = _swept_parts(rec.category, tuple(float(v) for v in rec.size))
+    for part, q, j in zip(parts, qpos, rec.joints):
+        if part[0] != "revolute" or float(q) < j.lower + min_fraction * (j.upper - j.lower):
+            continue
+        _, (hx, hy), r, phi0, sign, _need = part
+        a = phi0 + sign * float(q)
+        mx, my = rec.pose.transform(hx + 0.5 * r * math.cos(a), hy + 0.5 * r * math.sin(a))
+        out.append(Footprint(Pose2D(mx, my, rec.pose.yaw + a), r, DOOR_PANEL_DEPTH_M))
+    return out
 
 
 def clear_of_swing(rec: ReceptacleSpec, xy) -> bool:

@@ -22,6 +22,7 @@ from .primitives import (
     SkillContext,
     _free_point_near,
     close_receptacle,
+    doors_drawn_in,
     navigate,
     open_receptacle,
     pick,
@@ -140,10 +141,11 @@ def _carry(run: _Run, oid: str, dst: tuple[str, str], target_fn, yaw: float) -> 
     src = support_of(ctx.env, oid)
     opened = _open_for(run, *src, sought) if src is not None else ()
     run.do(navigate(ctx, oid, sought=sought))
-    if opened and not is_enclosure_open(ctx.env, *src):
-        # the approach nudged the door: open it again from a stand clear of its swing (opening it
-        # from where the base stands now would stall it against the base), then come back
-        _open_for(run, *src, sought)
+    if src is not None and not is_enclosure_open(ctx.env, *src):
+        # the approach nudged the door (opened now or found open): open it again from a stand
+        # clear of its swing (opening it from where the base stands now would stall it against
+        # the base), then come back
+        opened = _open_for(run, *src, sought) or opened
         run.do(navigate(ctx, oid, sought=sought))
     run.do(pick(ctx, oid))
     if opened:
@@ -153,8 +155,8 @@ def _carry(run: _Run, oid: str, dst: tuple[str, str], target_fn, yaw: float) -> 
     opened = _open_for(run, *dst, sought)
     target = np.asarray(target_fn(), dtype=float)
     run.do(_navigate_to_place(ctx, dst, target))
-    if opened and not is_enclosure_open(ctx.env, *dst):  # the approach nudged the door: as above
-        _open_for(run, *dst, sought)
+    if not is_enclosure_open(ctx.env, *dst):  # the approach nudged the door: as above
+        opened = _open_for(run, *dst, sought) or opened
         run.do(_navigate_to_place(ctx, dst, np.asarray(target_fn(), dtype=float)))
     target = np.asarray(target_fn(), dtype=float)  # drawer goals move with the open drawer
     run.do(place(ctx, oid, target, yaw))
@@ -164,25 +166,51 @@ def _carry(run: _Run, oid: str, dst: tuple[str, str], target_fn, yaw: float) -> 
         run.do(close_receptacle(ctx, dst[0], joint=opened))
 
 
+PLACE_STAND_M = (0.55, 0.7, 0.9)
+"""Distances in front of an articulated receptacle tried for a place stand while a door of it
+stands open (beside the door, or round it)."""
+
+
 def _navigate_to_place(ctx: SkillContext, dst: tuple[str, str], target) -> SkillResult:
-    """Stand within reach of a place target on receptacle ``dst[0]`` (front only if articulated)."""
+    """Stand within reach of a place target on receptacle ``dst[0]`` (front only if articulated).
+
+    While a door of it stands open the drive is planned on a map with the open doors drawn in,
+    to the nearest stand in front (level with the target, beside the door or round it): a drive
+    into an open door pushes it shut before the place (seed 37 multi-10-fo episode 5: six
+    carries to a fridge opened from its hinge side failed so). Without such a stand, the usual
+    one is taken."""
     rec = ctx.spec.receptacle(dst[0])
     pose = motion.base_pose(ctx.env)
-    best, best_d = None, math.inf
-    for stand, _ in stand_candidates(rec, (float(target[0]), float(target[1])), 0.7 if rec.articulated else 0.55,
-                                     front_only=rec.articulated):
-        app = ctx.geodesics.approach(stand, max_snap_m=0.4)
-        if not app.ok or math.hypot(app.xy[0] - target[0], app.xy[1] - target[1]) > REACH_M - 0.1:
-            continue
-        d = ctx.geodesics.distance((float(pose[0]), float(pose[1])), app.xy)
-        if d < best_d:
-            best, best_d = app.xy, d
+    here = (float(pose[0]), float(pose[1]))
+    txy = (float(target[0]), float(target[1]))
+
+    def nearest(geo, stands):
+        best, best_d = None, math.inf
+        for stand in stands:
+            app = geo.approach(stand, max_snap_m=0.4)
+            if not app.ok or math.hypot(app.xy[0] - txy[0], app.xy[1] - txy[1]) > REACH_M - 0.1:
+                continue
+            d = geo.distance(here, app.xy)
+            if d < best_d:
+                best, best_d = app.xy, d
+        return best
+
+    usual = [s for s, _ in stand_candidates(rec, txy, 0.7 if rec.articulated else 0.55, front_only=rec.articulated)]
+    geo = doors_drawn_in(ctx, rec.id)
+    if geo is not None:
+        w, d = rec.size[0], rec.size[1]
+        lateral = (-w / 2 - 0.4, -w / 2 - 0.2, -w / 4, 0.0, w / 4, w / 2 + 0.2, w / 2 + 0.4)
+        around = [rec.pose.transform(lx, -d / 2 - dist) for dist in PLACE_STAND_M for lx in lateral]
+        best = nearest(geo, usual + around)
+        if best is not None:
+            return navigate(ctx, best, face=txy, geodesics=geo)
+    best = nearest(ctx.geodesics, usual)
     if best is None:
-        near = _free_point_near(ctx, (float(target[0]), float(target[1])))
+        near = _free_point_near(ctx, txy)
         best = None if near is None else near[0]
     if best is None:
         return SkillResult("navigate", False, f"no reachable stand point to place on {dst[0]}")
-    return navigate(ctx, best, face=(float(target[0]), float(target[1])))
+    return navigate(ctx, best, face=txy)
 
 
 def restore_object(run: _Run, oid: str, depth: int = 0) -> None:

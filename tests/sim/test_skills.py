@@ -214,3 +214,34 @@ def test_a_cube_in_a_low_drawer_is_seen_from_past_the_open_drawer_front():
         assert "rubiks_cube_0" in looks[-1].seen_objects
     finally:
         e.close()
+
+
+def test_a_place_into_a_fridge_does_not_drive_into_its_open_door():
+    # seed 37 multi-10-fo ep 5: the fridge is opened from its hinge side; the place stand level
+    # with the goal lay past the open door, the drive there pushed the door shut, and six carries
+    # of a banana and a plum ended "target is inside closed ..."
+    from mopor_maniskill.benchmark.generator import generate_episode
+    from mopor_maniskill.skills.scene import is_enclosure_open
+    from mopor_maniskill.skills.tidy import _navigate_to_place
+
+    spec = generate_episode("multi-10-fo", 37, 5)
+    e = gym.make("MoPOR-Rearrange-v1", episode=spec.to_dict(), obs_mode="rgb+depth+segmentation",
+                 control_mode="pd_base_pos", camera_width=128, camera_height=128)
+    try:
+        e.reset()
+        ctx = SkillContext(e)
+        u = e.unwrapped
+        banana = spec.object("banana_0")
+        rid, sid = banana.goal.receptacle_id, banana.goal.surface_id
+        rec = spec.receptacle(rid)
+        assert rec.category == "fridge"
+        assert navigate(ctx, "banana_0").success and pick(ctx, "banana_0").success
+        assert navigate(ctx, rid, distance_m=open_stand_distance(rec, holding=True)).success
+        assert open_receptacle(ctx, rid).success
+        goal = np.asarray(u.goal_positions_now()["banana_0"], dtype=float)
+        assert _navigate_to_place(ctx, (rid, sid), goal).success
+        assert is_enclosure_open(e, rid, sid), u.receptacle_qpos(rid)
+        put = place(ctx, "banana_0", goal, banana.goal.yaw)
+        assert put.success, put.reason
+    finally:
+        e.close()

@@ -105,3 +105,30 @@ def test_an_articulated_top_is_looked_at_from_beyond_its_front_corners():
     got = sorted(tuple(round(v, 6) for v in cab.pose.inverse_transform(*s)) for s, _ in top_corner_stands(cab))
     m = TOP_DIAGONAL_M
     assert got == sorted([(round(0.4675 + m, 6), round(-0.285 - m, 6)), (round(-0.4675 - m, 6), round(-0.285 - m, 6))])
+
+
+def test_an_open_door_is_drawn_into_a_map_and_a_path_goes_round_it():
+    from mopor_maniskill.core.navgrid import M2D
+    from mopor_maniskill.skills.scene import open_door_footprints
+
+    fridge = _rec("fridge", (0.77, 0.68, 1.7))
+    (_, (hx, hy), radius, *_), = _swept_parts(fridge.category, fridge.size)
+    assert open_door_footprints(fridge, [0.0]) == [] and open_door_footprints(fridge, [0.2]) == []
+    fp, = open_door_footprints(fridge, [math.pi / 2])  # straight out of the front at the hinge
+    local = [fridge.pose.inverse_transform(*c) for c in fp.corners()]
+    assert all(abs(lx - hx) < 0.06 for lx, _ in local)  # 6 cm thick, the closed panel a little askew
+    assert min(ly for _, ly in local) == pytest.approx(hy - radius, abs=0.01)
+    assert max(ly for _, ly in local) == pytest.approx(hy, abs=0.01)
+    x0, y0 = fridge.pose.x - 3, fridge.pose.y - 3
+    grid = M2D.empty((x0, y0, x0 + 6, y0 + 6), resolution_m=0.05, agent_radius_m=AGENT_RADIUS_M)
+    out = math.copysign(1, hx)
+    a, b = _at(fridge, hx + out * 0.6, hy - 0.4), _at(fridge, hx - out * 0.6, hy - 0.4)
+    straight = grid.geodesics.path(a, b)
+    assert straight.length_m == pytest.approx(1.2, abs=0.02)
+    doors = grid.with_footprints([fp])
+    assert doors.occupied.sum() > grid.occupied.sum()
+    round_it = doors.geodesics.path(a, b)
+    assert round_it.reachable and round_it.length_m > 1.5
+    # the way round passes beyond the panel's free end, a base radius clear of it
+    ys = [fridge.pose.inverse_transform(*w)[1] for w in round_it.waypoints]
+    assert min(ys) < hy - radius - AGENT_RADIUS_M + 0.02
