@@ -513,6 +513,7 @@ class EpisodeRunner:
         self.outcome.n_steps += 1
         run = _Run(self.ctx)
         reason = ""
+        left_open = ""  # the object was put down, but its receptacle would not close again
         was = self.wm.object(oid).current
         if target == "buffer":
             rg = self._oracle_buffers.get(oid)
@@ -537,7 +538,7 @@ class EpisodeRunner:
             goal_fn = (lambda: self.u.goal_positions_now()[oid]) if drawer else (lambda: xyz)
         if not reason:
             try:
-                _carry(run, oid, dst, goal_fn, yaw)
+                left_open = _carry(run, oid, dst, goal_fn, yaw)
             except _Failed as exc:
                 reason = str(exc)
         travelled = float(sum(r.traversal_m for r in run.results))
@@ -557,7 +558,8 @@ class EpisodeRunner:
             self._retry_cleared_goals(was.centroid)
         found = self._after_move(oid, ok=not reason, placed_at=None if reason else np.asarray(goal_fn(), float),
                                  at_goal=target == "goal", placed_yaw=yaw if not reason else 0.0)
-        return StepRecord(index, kind if target == "goal" else "buffer", oid, target, not reason, reason,
+        note = reason or (f"placed; left open ({left_open})" if left_open else "")
+        return StepRecord(index, kind if target == "goal" else "buffer", oid, target, not reason, note,
                           travelled, found, (), self._path_since(k0))
 
     def _retry_cleared_goals(self, xyz, radius_m: float = CLEARED_GOAL_M) -> None:

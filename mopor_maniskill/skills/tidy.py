@@ -63,6 +63,11 @@ class _Run:
         self.ctx = ctx
         self.results: list[SkillResult] = []
 
+    def do_soft(self, result: SkillResult) -> bool:
+        """Record ``result`` and say whether it succeeded, without raising."""
+        self.results.append(result)
+        return result.success
+
     def do(self, result: SkillResult) -> SkillResult:
         self.results.append(result)
         if not result.success:
@@ -135,7 +140,14 @@ def _open_for(run: _Run, rid: str, sid: str, sought) -> tuple[str, ...]:
     return joints
 
 
-def _carry(run: _Run, oid: str, dst: tuple[str, str], target_fn, yaw: float) -> None:
+def _carry(run: _Run, oid: str, dst: tuple[str, str], target_fn, yaw: float) -> str:
+    """Carry ``oid`` to ``dst``, opening what must be opened and closing it again.
+
+    Raises ``_Failed`` when the object is not put down at the target. Returns ``""``, or the
+    reason the destination could not be closed again after a successful place: the object is
+    at its target then, and the door is left open (seed 41 multi-10-fo episode 5: the fridge
+    door stopped at 0.74 of its close travel after each of the peach's places, and the carry
+    was repeated until the peach was given up, though it sat at its goal)."""
     ctx = run.ctx
     sought = (oid,)
     src = support_of(ctx.env, oid)
@@ -161,9 +173,18 @@ def _carry(run: _Run, oid: str, dst: tuple[str, str], target_fn, yaw: float) -> 
     target = np.asarray(target_fn(), dtype=float)  # drawer goals move with the open drawer
     run.do(place(ctx, oid, target, yaw))
     if opened:
-        # step back out of the door's swing (the place stand is closer than the door is wide)
-        run.do(navigate(ctx, dst[0], sought=sought, distance_m=open_stand_distance(ctx.spec.receptacle(dst[0]))))
-        run.do(close_receptacle(ctx, dst[0], joint=opened))
+        try:
+            # step back out of the door's swing (the place stand is closer than the door is wide)
+            stand = open_stand_distance(ctx.spec.receptacle(dst[0]))
+            run.do(navigate(ctx, dst[0], sought=sought, distance_m=stand))
+            if not run.do_soft(close_receptacle(ctx, dst[0], joint=opened)):
+                # the base still stood in the swing (seed 41 multi-10-fo episode 5: the fridge door
+                # stopped at 0.74 of its travel): back off further, staying within reach, and retry
+                run.do(navigate(ctx, dst[0], sought=sought, distance_m=min(stand + 0.4, REACH_M - 0.1)))
+                run.do(close_receptacle(ctx, dst[0], joint=opened))
+        except _Failed as exc:
+            return str(exc)
+    return ""
 
 
 PLACE_STAND_M = (0.55, 0.7, 0.9)

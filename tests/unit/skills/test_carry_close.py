@@ -1,0 +1,83 @@
+"""A carry whose place succeeded is not undone by a door that will not shut again.
+
+``_carry`` is driven with stand-in skills (no simulator): the sequence of skill calls is the
+contract under test.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import pytest
+
+from mopor_maniskill.core.world_model import SkillResult
+from mopor_maniskill.skills import tidy
+
+
+def _ok(name):
+    return lambda *a, **k: SkillResult(name, True)
+
+
+@pytest.fixture
+def fake_skills(monkeypatch):
+    calls = []
+
+    def rec(name, result):
+        def f(*a, **k):
+            calls.append(name)
+            return result(*a, **k)
+        return f
+
+    monkeypatch.setattr(tidy, "support_of", lambda env, oid: None)  # picked from an open surface
+    monkeypatch.setattr(tidy, "is_enclosure_open", lambda env, rid, sid: True)
+    monkeypatch.setattr(tidy, "open_stand_distance", lambda rec, *a: 0.9)
+    monkeypatch.setattr(tidy, "_open_for", lambda run, rid, sid, sought: ("door_0_joint",))
+    monkeypatch.setattr(tidy, "_navigate_to_place", rec("navigate_to_place", _ok("navigate")))
+    monkeypatch.setattr(tidy, "navigate", rec("navigate", _ok("navigate")))
+    monkeypatch.setattr(tidy, "pick", rec("pick", _ok("pick")))
+    state = SimpleNamespace(calls=calls, close_ok=[True], place_ok=True)
+
+    def close(*a, **k):  # the n-th close attempt succeeds as state.close_ok[n] says (last repeats)
+        n = min(calls.count("close") - 1, len(state.close_ok) - 1)
+        ok = state.close_ok[n]
+        return SkillResult("close", ok, "" if ok else "stopped at [0.74]")
+
+    monkeypatch.setattr(tidy, "close_receptacle", rec("close", close))
+    monkeypatch.setattr(tidy, "place", rec(
+        "place", lambda *a, **k: SkillResult("place", state.place_ok, "" if state.place_ok else "fell off")))
+    ctx = SimpleNamespace(env=None, spec=SimpleNamespace(receptacle=lambda rid: None))
+    return state, tidy._Run(ctx)
+
+
+def _carry(run):
+    return tidy._carry(run, "peach_0", ("kitchen_0/fridge_0", "inside_2"), lambda: (8.4, 6.4, 1.2), 0.0)
+
+
+def test_close_after_place_is_attempted(fake_skills):
+    state, run = fake_skills
+    assert _carry(run) == ""
+    assert state.calls[-3:] == ["place", "navigate", "close"]
+
+
+def test_a_stalled_close_is_retried_from_further_back(fake_skills):
+    state, run = fake_skills
+    state.close_ok = [False, True]
+    assert _carry(run) == ""
+    assert state.calls[-5:] == ["place", "navigate", "close", "navigate", "close"]
+
+
+def test_close_failure_after_place_leaves_the_door_open_not_the_carry_failed(fake_skills):
+    state, run = fake_skills
+    state.close_ok = [False]
+    note = _carry(run)
+    assert "close" in note and "0.74" in note
+    assert state.calls.count("close") == 2
+    assert [r.skill for r in run.results][-1] == "close" and not run.results[-1].success
+
+
+def test_failed_place_still_fails_the_carry(fake_skills):
+    state, run = fake_skills
+    state.place_ok = False
+    with pytest.raises(tidy._Failed, match="fell off"):
+        _carry(run)
+    assert "close" not in state.calls
