@@ -77,7 +77,10 @@ class Decision:
 
 @dataclass(frozen=True)
 class StepRecord:
-    """One executed high-level step (a pick-place, a buffer move, a search or a coverage look)."""
+    """One executed high-level step (a pick-place, a buffer move, a search or a coverage look).
+
+    ``reason`` says why a failed step failed; on a successful step it is empty, or a note on
+    what was left undone (``"placed; left open (...)"``: the receptacle would not close again)."""
 
     index: int
     kind: str
