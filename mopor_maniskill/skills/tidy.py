@@ -143,7 +143,8 @@ def _open_for(run: _Run, rid: str, sid: str, sought) -> tuple[str, ...]:
 def _carry(run: _Run, oid: str, dst: tuple[str, str], target_fn, yaw: float) -> str:
     """Carry ``oid`` to ``dst``, opening what must be opened and closing it again.
 
-    Raises ``_Failed`` when the object is not put down at the target. Returns ``""``, or the
+    Raises ``_Failed`` when the object is not put down at the target (what the carry opened at
+    the destination is closed again first, the object still in hand). Returns ``""``, or the
     reason the destination could not be closed again after a successful place: the object is
     at its target then, and the door is left open (seed 41 multi-10-fo episode 5: the fridge
     door stopped at 0.74 of its close travel after each of the peach's places, and the carry
@@ -165,13 +166,25 @@ def _carry(run: _Run, oid: str, dst: tuple[str, str], target_fn, yaw: float) -> 
         run.do(navigate(ctx, src[0], sought=sought, distance_m=open_stand_distance(ctx.spec.receptacle(src[0]), True)))
         run.do(close_receptacle(ctx, src[0], joint=opened))
     opened = _open_for(run, *dst, sought)
-    target = np.asarray(target_fn(), dtype=float)
-    run.do(_navigate_to_place(ctx, dst, target))
-    if not is_enclosure_open(ctx.env, *dst):  # the approach nudged the door: as above
-        opened = _open_for(run, *dst, sought) or opened
-        run.do(_navigate_to_place(ctx, dst, np.asarray(target_fn(), dtype=float)))
-    target = np.asarray(target_fn(), dtype=float)  # drawer goals move with the open drawer
-    run.do(place(ctx, oid, target, yaw))
+    try:
+        target = np.asarray(target_fn(), dtype=float)
+        run.do(_navigate_to_place(ctx, dst, target))
+        if not is_enclosure_open(ctx.env, *dst):  # the approach nudged the door: as above
+            opened = _open_for(run, *dst, sought) or opened
+            run.do(_navigate_to_place(ctx, dst, np.asarray(target_fn(), dtype=float)))
+        target = np.asarray(target_fn(), dtype=float)  # drawer goals move with the open drawer
+        run.do(place(ctx, oid, target, yaw))
+    except _Failed:
+        if opened:
+            # the carry fails (e.g. the target is taken by an object that was behind the door):
+            # shut what it opened, still holding the object, before the failure is reported. A
+            # door left open stays open through later carries, which find it open and so never
+            # close it (seed 41 multi-10-fo episode 15: the base then wedged against the two
+            # open kitchen-cabinet doors and every search drive after it stopped short)
+            rec = ctx.spec.receptacle(dst[0])
+            if run.do_soft(navigate(ctx, dst[0], sought=sought, distance_m=open_stand_distance(rec, True))):
+                run.do_soft(close_receptacle(ctx, dst[0], joint=opened))
+        raise
     if opened:
         try:
             # step back out of the door's swing (the place stand is closer than the door is wide)

@@ -75,8 +75,26 @@ def test_close_failure_after_place_leaves_the_door_open_not_the_carry_failed(fak
     assert [r.skill for r in run.results][-1] == "close" and not run.results[-1].success
 
 
-def test_failed_place_still_fails_the_carry(fake_skills):
+def test_failed_place_still_fails_the_carry_and_shuts_the_door_it_opened(fake_skills):
     state, run = fake_skills
+    state.place_ok = False
+    with pytest.raises(tidy._Failed, match="fell off"):
+        _carry(run)
+    # a door left open is found open by later carries, which then never close it
+    assert state.calls[-3:] == ["place", "navigate", "close"]
+
+
+def test_a_stalled_close_after_a_failed_place_reports_the_place(fake_skills):
+    state, run = fake_skills
+    state.place_ok, state.close_ok = False, [False]
+    with pytest.raises(tidy._Failed, match="fell off"):
+        _carry(run)
+    assert state.calls.count("close") == 1
+
+
+def test_a_failed_place_closes_nothing_it_did_not_open(fake_skills, monkeypatch):
+    state, run = fake_skills
+    monkeypatch.setattr(tidy, "_open_for", lambda run, rid, sid, sought: ())  # found open (or never shut)
     state.place_ok = False
     with pytest.raises(tidy._Failed, match="fell off"):
         _carry(run)
