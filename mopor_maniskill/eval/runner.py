@@ -509,7 +509,7 @@ class EpisodeRunner:
         return dst, np.array([c[0], c[1], z]), o.goal.yaw
 
     def _pick_place(self, oid: str, target: str, res: CollisionResolution | None, kind: str = "pick-place") -> StepRecord:
-        from mopor_maniskill.skills.tidy import _carry, _Failed, _Run, find_buffer
+        from mopor_maniskill.skills.tidy import _carry, _Failed, _Run, find_buffer, stash
 
         k0 = self._begin()
         index = self.outcome.n_steps
@@ -544,6 +544,9 @@ class EpisodeRunner:
                 left_open = _carry(run, oid, dst, goal_fn, yaw)
             except _Failed as exc:
                 reason = str(exc)
+        stashed = None  # where a failed carry put the object down, when on a free surface
+        if reason and self.u.held_object == oid:
+            stashed = stash(run, oid, self.wm.object(oid).goal.centroid[:2])
         travelled = float(sum(r.traversal_m for r in run.results))
         self.outcome.traversal_m += travelled
         if target == "buffer" and not reason:
@@ -559,8 +562,11 @@ class EpisodeRunner:
             self._abandoned.add(oid)
         if not reason and was is not None:
             self._retry_cleared_goals(was.centroid)
-        found = self._after_move(oid, ok=not reason, placed_at=None if reason else np.asarray(goal_fn(), float),
-                                 at_goal=target == "goal", placed_yaw=yaw if not reason else 0.0)
+        if stashed is not None:
+            found = self._after_move(oid, ok=True, placed_at=stashed, at_goal=False, placed_yaw=0.0)
+        else:
+            found = self._after_move(oid, ok=not reason, placed_at=None if reason else np.asarray(goal_fn(), float),
+                                     at_goal=target == "goal", placed_yaw=yaw if not reason else 0.0)
         note = reason or (f"placed; left open ({left_open})" if left_open else "")
         return StepRecord(index, kind if target == "goal" else "buffer", oid, target, not reason, note,
                           travelled, found, (), self._path_since(k0))

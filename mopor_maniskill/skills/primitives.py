@@ -445,7 +445,8 @@ def place(ctx: SkillContext, object_id: str, position, yaw: float = 0.0, toleran
           settle_steps: int = 25, still_steps: int = 15) -> SkillResult:
     """Release the held ``object_id`` just above ``position`` (box centre); it must settle within
     ``tolerance_m`` of it and then stay put. A target another object occupies fails (nothing is
-    released): see :func:`~mopor_maniskill.skills.scene.occupant_at`."""
+    released, the view of the occupant is processed): see
+    :func:`~mopor_maniskill.skills.scene.occupant_at`."""
     t = _Tracker(ctx)
     u = ctx.env.unwrapped
     if u.held_object != object_id:
@@ -460,6 +461,9 @@ def place(ctx: SkillContext, object_id: str, position, yaw: float = 0.0, toleran
         return t.result("place", False, f"target is inside closed {sup[0]} ({sup[1]})")
     blocker = occupant_at(ctx.env, object_id, target, yaw)
     if blocker is not None:
+        # look at what is in the way before anything else moves (a door shut after the failed
+        # place would hide an occupant that was behind it, and the same carry would be retried)
+        t.view()
         return t.result("place", False, f"target is occupied by {blocker}")
     u.detach(tuple(float(v) for v in target + np.array([0, 0, 0.005])), float(yaw))
     motion.hold(ctx.env, settle_steps, on_step=t.on_step)

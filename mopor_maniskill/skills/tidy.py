@@ -38,7 +38,7 @@ from .scene import (
     support_of,
 )
 
-__all__ = ["TidyReport", "find_buffer", "restore_object", "scripted_tidy"]
+__all__ = ["TidyReport", "find_buffer", "restore_object", "scripted_tidy", "stash"]
 
 
 @dataclass(frozen=True)
@@ -198,6 +198,28 @@ def _carry(run: _Run, oid: str, dst: tuple[str, str], target_fn, yaw: float) -> 
         except _Failed as exc:
             return str(exc)
     return ""
+
+
+def stash(run: _Run, oid: str, near_xy) -> np.ndarray | None:
+    """Put the held ``oid`` down on a free open surface near ``near_xy`` (see
+    :func:`find_buffer`) after a carry failed with it in hand; the resting position, or None when
+    there is no such spot or the drive or the place fails (the object is then still held).
+
+    Dropped where it was instead, it fell to the floor in front of the receptacle it could not be
+    put into, where the base stands to open that receptacle or to reach its neighbours (seed 41
+    multi-10-fo episode 15: a pillow on the floor in front of the wardrobe stopped every drive to
+    the nightstand, and the alarm clock going there was given up)."""
+    ctx = run.ctx
+    fb = find_buffer(ctx, oid, near_xy)
+    if fb is None:
+        return None
+    rid, sid, xyz = fb
+    xyz = np.asarray(xyz, dtype=float)
+    if not run.do_soft(_navigate_to_place(ctx, (rid, sid), xyz)):
+        return None
+    if not run.do_soft(place(ctx, oid, xyz, 0.0)):
+        return None
+    return xyz
 
 
 PLACE_STAND_M = (0.55, 0.7, 0.9)

@@ -99,3 +99,44 @@ def test_a_failed_place_closes_nothing_it_did_not_open(fake_skills, monkeypatch)
     with pytest.raises(tidy._Failed, match="fell off"):
         _carry(run)
     assert "close" not in state.calls
+
+
+# ------------------------------------------------------------------ stash after a failed carry
+@pytest.fixture
+def stash_skills(monkeypatch):
+    calls = []
+    state = SimpleNamespace(calls=calls, buffer=("living_room_0/side_table_0", "top", (1.0, 2.0, 0.5)),
+                            drive_ok=True, place_ok=True)
+    monkeypatch.setattr(tidy, "find_buffer", lambda ctx, oid, near_xy: state.buffer)
+
+    def drive(ctx, dst, xyz):
+        calls.append(("navigate", dst))
+        return SkillResult("navigate", state.drive_ok, "" if state.drive_ok else "stopped 0.3 m short")
+
+    def put(ctx, oid, xyz, yaw):
+        calls.append(("place", oid, tuple(xyz)))
+        return SkillResult("place", state.place_ok, "" if state.place_ok else "settled 9 cm from the target")
+
+    monkeypatch.setattr(tidy, "_navigate_to_place", drive)
+    monkeypatch.setattr(tidy, "place", put)
+    return state, tidy._Run(SimpleNamespace(env=None))
+
+
+def test_stash_puts_the_object_on_the_free_surface_found(stash_skills):
+    state, run = stash_skills
+    xyz = tidy.stash(run, "pillow_0", (7.7, 4.3))
+    assert tuple(xyz) == (1.0, 2.0, 0.5)
+    assert state.calls == [("navigate", ("living_room_0/side_table_0", "top")), ("place", "pillow_0", (1.0, 2.0, 0.5))]
+
+
+@pytest.mark.parametrize("what", ["no spot", "drive", "place"])
+def test_stash_says_none_when_it_cannot_put_it_down(stash_skills, what):
+    state, run = stash_skills
+    if what == "no spot":
+        state.buffer = None
+    elif what == "drive":
+        state.drive_ok = False
+    else:
+        state.place_ok = False
+    assert tidy.stash(run, "pillow_0", (7.7, 4.3)) is None
+    assert ("place" in [c[0] for c in state.calls]) == (what == "place")
