@@ -203,7 +203,8 @@ def _carry(run: _Run, oid: str, dst: tuple[str, str], target_fn, yaw: float) -> 
 def stash(run: _Run, oid: str, near_xy) -> np.ndarray | None:
     """Put the held ``oid`` down on a free open surface near ``near_xy`` (see
     :func:`find_buffer`) after a carry failed with it in hand; the resting position, or None when
-    there is no such spot or the drive or the place fails (the object is then still held).
+    there is no such spot (still held), the drive fails (still held) or the place fails (held
+    still when the spot was taken, released off the spot when it did not settle there).
 
     Dropped where it was instead, it fell to the floor in front of the receptacle it could not be
     put into, where the base stands to open that receptacle or to reach its neighbours (seed 41
