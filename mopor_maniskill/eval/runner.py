@@ -34,7 +34,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from mopor_maniskill.core.boxes import Box3D
-from mopor_maniskill.core.collision import CollisionResolution, ObjectFootprint
+from mopor_maniskill.core.collision import CollisionResolution, ObjectFootprint, ResolvedGoal
 from mopor_maniskill.core.episode import EpisodeSpec
 from mopor_maniskill.core.navgrid import M2D, GeodesicDistance
 from mopor_maniskill.core.planning import (
@@ -132,13 +132,13 @@ def _uodm():
     return _UODM
 
 
-def _planner(name: str, spec: EpisodeSpec, metric, route_cost=None, buffers=None):
+def _planner(name: str, spec: EpisodeSpec, metric, route_cost=None, buffers=None, buffer_fallback=None):
     from mopor_maniskill.policies.planner.registry import make_planner
 
     if name == "oracle":
         from mopor_maniskill.policies.planner.episode_mdp import mdp_from_episode
 
-        mdp = mdp_from_episode(spec, metric, seed=0, buffers=buffers)
+        mdp = mdp_from_episode(spec, metric, seed=0, buffers=buffers, buffer_fallback=buffer_fallback)
         return make_planner("oracle", mdp=mdp, route_cost=route_cost)
     if name not in _PLANNERS:  # stateless between episodes: load the network once per process
         _PLANNERS[name] = make_planner(name)
@@ -467,11 +467,33 @@ class EpisodeRunner:
                 start = (self.spec.agent_start.x, self.spec.agent_start.y)
                 buffers = {oid: tuple(g.position[:2]) for oid, g in self._oracle_buffers.items()}
                 self._planner = _OracleQueue(_planner("oracle", self.spec, stand_metric, buffers=buffers,
+                                                      buffer_fallback=self._oracle_buffer_search,
                                                       route_cost=lambda legs: stand_metric.route_m(start, legs)))
             else:
                 self._planner = _planner(self.method.planner, self.spec, self.metric)
             self._planner.reset(self.seed)
         return self._planner
+
+    def _oracle_buffer_search(self, object_index: int, goal: np.ndarray, occupied: np.ndarray):
+        """The oracle MDP's buffer for a swap member the first resolution left unbuffered: the
+        spot the carry would find (:func:`~mopor_maniskill.skills.tidy.find_buffer` near the goal,
+        clear of the buffers already promised), found once and kept in ``_oracle_buffers`` so the
+        carry goes where the plan priced it. Without it both members of a pair could not be
+        weighed on equal terms: the other one was priced at a ring point the skills never use.
+        A ring point still stands in when no spot is free (the carry then searches again)."""
+        from mopor_maniskill.policies.planner.mdp import RingBuffer
+        from mopor_maniskill.skills.tidy import find_buffer
+
+        oid = self.spec.objects[object_index].id
+        if oid not in self._oracle_buffers:
+            avoid = [Box3D(tuple(g.position), tuple(self.spec.object(b).size), g.yaw)
+                     for b, g in self._oracle_buffers.items()]
+            fb = find_buffer(self.ctx, oid, self.wm.object(oid).goal.centroid[:2], avoid=avoid)
+            if fb is None:
+                return RingBuffer()(object_index, goal, occupied)
+            self._oracle_buffers[oid] = ResolvedGoal(tuple(float(v) for v in fb[2]), 0.0, fb[0], fb[1], "buffer")
+        g = self._oracle_buffers[oid]
+        return float(g.position[0]), float(g.position[1])
 
     # ------------------------------------------------------------------ execute
     def execute(self, decision: Decision) -> StepRecord:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -92,14 +93,17 @@ def _goal_blockers(ctx: SkillContext, oid: str) -> list[str]:
     return [x for x, h in zip(others, hit) if h]
 
 
-def find_buffer(ctx: SkillContext, oid: str, near_xy, clearance_m: float = 0.03, step_m: float = 0.05):
+def find_buffer(ctx: SkillContext, oid: str, near_xy, clearance_m: float = 0.03, step_m: float = 0.05,
+                avoid: Sequence[Box3D] = ()):
     """A free resting position for ``oid`` on an open (non-enclosed) surface near ``near_xy``,
-    clear of every object's current box and every goal and within reach of the drivable floor;
+    clear of every object's current box, every goal and the boxes in ``avoid`` (e.g. buffers
+    already promised to other objects), and within reach of the drivable floor;
     (receptacle id, surface id, xyz), or None."""
     spec = ctx.spec
     o = spec.object(oid)
     taken = [object_box(ctx.env, x.id) for x in spec.objects if x.id != oid]
     taken += [Box3D(tuple(x.goal.position), tuple(x.size), x.goal.yaw) for x in spec.objects]
+    taken += list(avoid)
     taken_arr = BoxArray.from_boxes(taken)
     half = max(o.size[0], o.size[1]) / 2 + clearance_m
     cands = []

@@ -2,12 +2,15 @@
 
 - Objects: current and goal box centres (x, y); ``observability`` from the spec ('po' objects
   are discovered when a receptacle holding them is seen, 'fo' ones only when it is searched).
+  Which are done at the start is the episode's 3D rule (``misplaced``), so two objects that
+  swap shelves of one cabinet, a few centimetres apart in the plane, are still to be moved.
 - Receptacles: every receptacle of the spec at its floor position; enclosed when it has an
   enclosed surface. Rooms from the layout give the same-room visibility test.
 - Collisions: an object occupies another's goal when it is within half the smaller footprint
   side of it (the MDP's per-object ``block_radius_m``); swap buffers come from the collision
   resolver (:func:`mopor_maniskill.policies.collision.resolve_collisions`, CEM on ``M^R``)
-  when ``use_collision_resolver``; objects it gives none get a ring buffer near the goal.
+  when ``use_collision_resolver``; objects it gives none get one from ``buffer_fallback``
+  (default: a ring buffer near the goal).
 - Unseen objects' candidate receptacles: ``candidates`` (object id -> receptacle ids, most
   probable first; e.g. the UODM's ranking) or, by default, the true receptacle first and the
   rest by distance from it (a perfect predictor: the paper's ``ours-gt`` setting).
@@ -21,7 +24,7 @@ import numpy as np
 
 from mopor_maniskill.core.planning import Metric, PlanningStateError, Point, as_metric
 
-from .mdp import MDPRewards, RearrangementMDP, RingBuffer
+from .mdp import BufferProvider, MDPRewards, RearrangementMDP, RingBuffer
 
 
 class PrecomputedBuffers:
@@ -41,12 +44,17 @@ def mdp_from_episode(spec, distance_fn: Metric | Callable[[Point, Point], float]
                      candidates: Mapping[str, Sequence[str]] | None = None,
                      use_collision_resolver: bool = True, view_radius_m: float = 3.0,
                      rewards: MDPRewards | None = None, seed: int = 0,
-                     buffers: Mapping[str, Point] | None = None) -> RearrangementMDP:
+                     buffers: Mapping[str, Point] | None = None,
+                     buffer_fallback: BufferProvider | None = None) -> RearrangementMDP:
     """The planning MDP of ``spec`` with travel distances from ``distance_fn`` (a Metric, a
     ``(p, q) -> metres`` callable such as ``navgrid.GeodesicDistance``, or None: Euclidean).
 
     ``buffers`` (object id -> buffer xy), when given, are the buffers the executor will use
-    (e.g. its own collision resolution); otherwise the CEM resolver runs on ``spec``."""
+    (e.g. its own collision resolution); otherwise the CEM resolver runs on ``spec``. A swap
+    member with neither gets its buffer from ``buffer_fallback`` (called with the object's
+    index in ``spec.objects``, its goal xy and the occupied points), by default a
+    :class:`RingBuffer`: pass the executor's own search so that the plan prices the buffer
+    the skills will use."""
     metric = as_metric(distance_fn)
     recs = list(spec.receptacles)
     rec_ids = [r.id for r in recs]
@@ -105,6 +113,7 @@ def mdp_from_episode(spec, distance_fn: Metric | Callable[[Point, Point], float]
         object_ids=[o.id for o in objs], labels=[o.category for o in objs],
         observability=[o.observability for o in objs], receptacle_ids=rec_ids, receptacle_positions=rec_pos,
         receptacle_enclosed=enclosed, current_receptacle=cur_rec, candidates=cands, room_fn=room_fn,
-        view_radius_m=view_radius_m, block_radius_m=radius, buffer_provider=PrecomputedBuffers(by_index),
+        view_radius_m=view_radius_m, block_radius_m=radius, start_done=[not o.misplaced for o in objs],
+        buffer_provider=PrecomputedBuffers(by_index, buffer_fallback),
         rewards=rewards or MDPRewards(),
     )

@@ -112,7 +112,10 @@ class RearrangementMDP:
     unseen objects, ``candidates[i]`` (receptacle indices, most probable first: the UODM's
     prediction). ``block_radius_m`` (scalar or per object): another object closer than this to
     an object's goal occupies it. ``room_fn`` maps (n, 2) points to room labels for the same-room visibility test
-    (``None``: radius only).
+    (``None``: radius only). ``start_done[i]``: object ``i`` is at its goal at the start; by
+    default it is when within ``done_tol_m`` of it in the plane, which cannot tell two shelves of
+    one cabinet apart (pass it from the 3D episode then). After the start an object is done from
+    its carry to the goal until it is moved again.
     """
 
     def __init__(
@@ -134,6 +137,7 @@ class RearrangementMDP:
         view_radius_m: float = 3.0,
         block_radius_m: float | Sequence[float] = 0.25,
         done_tol_m: float = 0.10,
+        start_done: Sequence[bool] | None = None,
         buffer_provider: BufferProvider | None = None,
         rewards: MDPRewards = MDPRewards(),
         max_steps: int | None = None,
@@ -179,6 +183,12 @@ class RearrangementMDP:
         self.view_radius_m = view_radius_m
         self.block_radius = np.broadcast_to(np.asarray(block_radius_m, dtype=np.float64), (n,)).copy()
         self.done_tol_m = done_tol_m
+        if start_done is None:
+            self.start_done = np.hypot(*(self.start_positions - self.goals).T) <= done_tol_m
+        else:
+            self.start_done = np.array(list(start_done), dtype=bool)
+            if self.start_done.shape != (n,):
+                raise PlanningStateError(f"start_done has {self.start_done.size} entries for {n} objects")
         self.buffer_provider = buffer_provider or RingBuffer()
         self.rewards = rewards
         self.max_steps = max_steps if max_steps is not None else 3 * n + r + 10
@@ -196,6 +206,7 @@ class RearrangementMDP:
     # ------------------------------------------------------------------ episode state
     def reset(self) -> PlanningState:
         self.pos = self.start_positions.copy()
+        self.at_goal = self.start_done.copy()
         self.agent = np.array(self.agent_start, dtype=np.float64)
         self.known = np.array([o == "visible" for o in self.observability], dtype=bool)
         self.on_receptacle = self.start_receptacle.copy()
@@ -214,7 +225,7 @@ class RearrangementMDP:
 
     @property
     def done_mask(self) -> np.ndarray:
-        return np.hypot(*(self.pos - self.goals).T) <= self.done_tol_m
+        return self.at_goal.copy()
 
     @property
     def success(self) -> bool:
@@ -317,6 +328,7 @@ class RearrangementMDP:
     def _place(self, i: int, target: np.ndarray, in_buffer: bool) -> None:
         self.pos[i] = target
         self.in_buffer[i] = in_buffer
+        self.at_goal[i] = not in_buffer
         self.on_receptacle[i] = -1
 
     def _pick_place(self, i: int, want_buffer: bool, info: StepInfo, reward: list[float]) -> None:

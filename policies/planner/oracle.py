@@ -303,7 +303,7 @@ def oracle_solution(mdp, time_limit_s: float = 2.0) -> OracleSolution:
     t0 = time.perf_counter()
     pos, goals = mdp.start_positions, mdp.goals
     n = mdp.n
-    done = np.hypot(*(pos - goals).T) <= mdp.done_tol_m
+    done = mdp.start_done
     d = np.sqrt(((pos[None, :, :] - goals[:, None, :]) ** 2).sum(-1))
     occ = (d < mdp.block_radius[:, None]) & ~np.eye(n, dtype=bool) & ~done[None, :] & ~done[:, None]
     active = [i for i in range(n) if not done[i]]

@@ -18,7 +18,7 @@ from mopor_maniskill.policies.planner.oracle import (
     path_cost,
 )
 
-from mopor_maniskill.core.planning import EuclideanMetric
+from mopor_maniskill.core.planning import EuclideanMetric, PickPlace
 
 
 def _problem(seed, n, with_preds):
@@ -100,3 +100,39 @@ def test_held_karp_names_a_precedence_cycle_or_an_unreachable_leg():
     start[3] = np.inf
     with pytest.raises(PlanningStateError, match=r"infinite cost .*reaches: \[3\]"):
         held_karp(ChainProblem(start, cost, (0, 0, 0, 0)))
+
+
+def _shelf_swap_mdp(start_done):
+    """Two objects trading the two shelves of one cabinet (3 cm apart in the plane) and a third
+    object across the room."""
+    from mopor_maniskill.policies.planner.mdp import RearrangementMDP
+
+    return RearrangementMDP(positions=np.array([[1.0, 1.0], [1.03, 1.0], [4.0, 4.0]]),
+                            goals=np.array([[1.03, 1.0], [1.0, 1.0], [5.0, 5.0]]), agent_start=(0.0, 0.0),
+                            block_radius_m=0.05, start_done=start_done)
+
+
+def test_objects_trading_shelves_are_planned_when_the_start_says_they_are_misplaced():
+    # in the plane both look home already: the oracle would leave them where they are
+    assert _shelf_swap_mdp(None).start_done.tolist() == [True, True, False]
+    assert len(oracle_solution(_shelf_swap_mdp(None)).order) == 1
+    mdp = _shelf_swap_mdp([False, False, False])
+    planner = OraclePlanner(mdp)
+    r = run_episode(mdp, planner)
+    assert r["success"] and r["n_steps"] == 4
+    assert sorted(a.object_id for a in planner.plan if a.target == "goal") == ["obj0", "obj1", "obj2"]
+    buffered = [a.object_id for a in planner.plan if a.target == "buffer"]
+    assert len(buffered) == 1 and buffered[0] in ("obj0", "obj1")
+    # a member is done once carried home, and not while it waits in its buffer
+    mdp.reset()
+    mdp.step(PickPlace(buffered[0], "buffer"))
+    assert not mdp.done_mask.any()
+    mdp.step(PickPlace("obj1" if buffered[0] == "obj0" else "obj0", "goal"))
+    assert mdp.done_mask.tolist() == [buffered[0] == "obj1", buffered[0] == "obj0", False]
+
+
+def test_start_done_must_name_every_object():
+    from mopor_maniskill.core.planning import PlanningStateError
+
+    with pytest.raises(PlanningStateError, match="start_done has 2 entries for 3 objects"):
+        _shelf_swap_mdp([False, False])
