@@ -788,7 +788,11 @@ class _OracleQueue:
     Objects already done are dropped. An entry whose plan and runtime disagree (the plan sends
     an object home, but the runtime collision check still finds its goal taken) waits while the
     next entry that fits goes first: buffering it instead would add a leg the plan never paid
-    for. When no entry fits, the first actionable one goes as the runtime says, then nearest-first.
+    for. A buffer entry goes when planned, even where the runtime check calls the object blocked:
+    a buffer needs no free goal, and the plan knows the true boxes where the world model may
+    not (a goal inside a drawer is recorded where the open drawer showed it, so a swap through
+    that drawer looks like a one-way block). When no entry fits, the first actionable one goes
+    as the runtime says, then nearest-first.
     """
 
     name = "oracle"
@@ -808,11 +812,11 @@ class _OracleQueue:
         self.queue = [a for a in self.queue if a.object_id in ids and not state.object(a.object_id).done]
         for k, a in enumerate(self.queue):
             o = state.object(a.object_id)
-            if not o.actionable:
-                continue
-            if a.target == "buffer" and not o.buffer:
+            if a.target == "buffer" and not o.unseen:
                 self.queue.pop(k)
                 return PickPlace(a.object_id, "buffer")
+            if not o.actionable:
+                continue
             action = state.action_for(a.object_id)
             if isinstance(action, PickPlace) and action.target == a.target:
                 self.queue.pop(k)

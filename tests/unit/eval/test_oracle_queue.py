@@ -42,6 +42,16 @@ def test_planned_buffer_moves_and_done_objects():
     assert q.act(s) == PickPlace("b", "goal")
 
 
+def test_a_planned_buffer_move_goes_even_where_the_runtime_calls_the_object_blocked():
+    """A swap through a drawer: the world model holds the drawer goal where the open drawer
+    showed it, so it sees only b on a's goal (a blocked, b free to go home). The plan knows the
+    pair and buffers a first; sending b home first would fail on a's box."""
+    q = _queue(PickPlace("a", "buffer"), PickPlace("b", "goal"), PickPlace("a", "goal"))
+    s = PlanningState((0.0, 0.0), (_obj("a", 1.0, blocked=True), _obj("b", 2.0)))
+    assert q.act(s) == PickPlace("a", "buffer")
+    assert q.act(s) == PickPlace("b", "goal")
+
+
 def test_when_no_entry_fits_the_runtime_decides():
     q = _queue(PickPlace("a", "goal"), PickPlace("b", "goal"))
     s = PlanningState((0.0, 0.0), (_obj("a", 1.0, buffer=True), _obj("b", 2.0, blocked=True)))
