@@ -181,6 +181,7 @@ class EpisodeRunner:
         self._scores: dict[str, dict[str, float]] = {}
         self._random_order: dict[str, list[str]] = {}
         self._tried: dict[str, set[str]] = {}
+        self._unreached: set[tuple[str, str]] = set()  # (object, receptacle) searches whose drive stopped short once
         self._failed_carries: dict[str, int] = {}
         self._searched: set[str] = set()
         self._abandoned: set[str] = set()
@@ -687,11 +688,11 @@ class EpisodeRunner:
         else:
             rid = a.receptacle_id
             target = rid
-            self._tried.setdefault(a.object_id, set()).add(rid)
             rec = self.spec.receptacle(rid)
             if rec.articulated:
                 nav = navigate(self.ctx, rid, sought=sought, distance_m=open_stand_distance(rec))
                 results.append(nav)
+                reached = nav.success
                 if nav.success:
                     for group in _groups(rec):
                         results.append(open_receptacle(self.ctx, rid, joint=group, sought=sought))
@@ -708,7 +709,10 @@ class EpisodeRunner:
                         if hit:
                             break
             else:
-                results.extend(look_at_receptacle(self.ctx, rec, sought=sought))
+                looks = look_at_receptacle(self.ctx, rec, sought=sought)
+                results.extend(looks)
+                reached = any(r.success for r in looks)
+            self._count_try(a.object_id, rid, reached)
         travelled = float(sum(r.traversal_m for r in results))
         self.outcome.traversal_m += travelled
         found = self._after_move(None, ok=True, before=before)
@@ -727,6 +731,16 @@ class EpisodeRunner:
         reason = "" if ok else "; ".join(r.reason for r in results if not r.success)[:300]
         return StepRecord(index, "search", a.object_id, target, ok, reason, travelled, found, empty,
                           self._path_since(k0))
+
+    def _count_try(self, oid: str, rid: str, reached: bool) -> None:
+        """Count a search of ``rid`` for ``oid`` as tried, unless its drive stopped short of every
+        stand for the first time: that receptacle was not looked at, and one more search of it
+        is allowed before it is struck off for the object (a tried receptacle is never offered
+        again for that object, not even in the second pass over all receptacles)."""
+        if not reached and (oid, rid) not in self._unreached:
+            self._unreached.add((oid, rid))
+            return
+        self._tried.setdefault(oid, set()).add(rid)
 
     def _inside(self, oid: str, rid: str) -> bool:
         from mopor_maniskill.skills.primitives import receptacle_contains

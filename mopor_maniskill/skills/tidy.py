@@ -304,7 +304,10 @@ def scripted_tidy(ctx: SkillContext, max_rounds: int = 2) -> TidyReport:
                 restore_object(run, oid)
             except _Failed:
                 u = ctx.env.unwrapped
-                if u.held_object is not None:  # put it down where it is to keep going
+                held = u.held_object
+                if held is not None:  # put it down on a free surface near its goal to keep going
+                    stash(run, held, ctx.spec.object(held).goal.position[:2])
+                if u.held_object is not None:  # no spot, or the drive there failed: where it is
                     p = u.object_positions()[u.held_object]
                     u.detach(tuple(float(v) for v in p), 0.0)
     info = ctx.env.unwrapped.evaluate()
