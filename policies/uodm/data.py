@@ -23,6 +23,8 @@ AMT_COLUMNS = (
 )
 PAIR_COLUMNS = ("object", "room", "receptacle")
 LABELS = ("probable", "implausible")
+SCORE_TARGETS = ("inverse_rank", "misplaced", "misplaced_first")
+"""What the Ranking Network regresses on (see :func:`ranking_target`)."""
 
 
 class UODMDataError(ValueError):
@@ -56,6 +58,26 @@ class AMTRow:
     @property
     def probable(self) -> bool:
         return self.label == "probable"
+
+
+def ranking_target(row: AMTRow, target: str = "inverse_rank") -> float:
+    """The score in [0, 1] a Ranking Network learns for ``row``.
+
+    - ``inverse_rank``: the AMT mean inverse rank (the paper's ground-truth score; a receptacle
+      ranked early in an annotator's "correct" or "misplaced" list scores alike);
+    - ``misplaced``: the fraction of annotators who listed it as a place the object is found
+      misplaced (``n_misplaced / 10``);
+    - ``misplaced_first``: the paper's stated preference order, misplaced before correct before
+      implausible: ``(n_misplaced + 0.5 n_correct) / 10``.
+    """
+    n = row.n_correct + row.n_misplaced + row.n_implausible
+    if target == "inverse_rank":
+        return row.mean_inverse_rank_score
+    if target == "misplaced":
+        return row.n_misplaced / n if n else 0.0
+    if target == "misplaced_first":
+        return (row.n_misplaced + 0.5 * row.n_correct) / n if n else 0.0
+    raise ValueError(f"unknown ranking target {target!r}; known: {', '.join(SCORE_TARGETS)}")
 
 
 @dataclass(frozen=True)

@@ -8,14 +8,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .data import AMTRow, receptacle_phrase, words
+from .data import AMTRow, ranking_target, receptacle_phrase, words
 from .encoder import TextEncoder
 from .metrics import ndcg_at_k, top1_is_probable
 
 
 @dataclass(frozen=True)
 class RankingMetrics:
-    """Mean metrics over objects: NDCG@k (relevance = mean-inverse-rank score), top-1-probable rate."""
+    """Mean metrics over objects: NDCG@k (relevance: the mean inverse rank unless a training run
+    chose another ranking target), top-1-probable rate."""
 
     ndcg: float
     top1_probable: float
@@ -31,12 +32,14 @@ def group_by_object(rows: Sequence[AMTRow]) -> dict[str, np.ndarray]:
     return {k: np.asarray(v) for k, v in groups.items()}
 
 
-def ranking_metrics(rows: Sequence[AMTRow], scores: np.ndarray, k: int = 5) -> RankingMetrics:
-    """Metrics of ``scores`` (one per row) ranking each object's rows."""
+def ranking_metrics(rows: Sequence[AMTRow], scores: np.ndarray, k: int = 5,
+                    target: str = "inverse_rank") -> RankingMetrics:
+    """Metrics of ``scores`` (one per row) ranking each object's rows; NDCG's relevance is
+    :func:`~.data.ranking_target` ``target`` (default: the mean inverse rank)."""
     scores = np.asarray(scores, dtype=np.float64)
     if scores.shape != (len(rows),):
         raise ValueError(f"need one score per row: {scores.shape} vs {len(rows)} rows")
-    rel = np.array([r.mean_inverse_rank_score for r in rows])
+    rel = np.array([ranking_target(r, target) for r in rows])
     prob = np.array([r.probable for r in rows])
     ndcgs, tops = [], []
     for idx in group_by_object(rows).values():

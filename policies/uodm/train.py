@@ -20,7 +20,9 @@ from torch import nn
 from .data import (
     RECEPTACLE_SYNONYMS,
     ROOM_SYNONYMS,
+    SCORE_TARGETS,
     AMTRow,
+    ranking_target,
     read_amt,
     receptacle_phrase,
     split_rows,
@@ -59,6 +61,14 @@ class TrainConfig:
     """object_split value of the training rows."""
     val_split: str = "val"
     """object_split value of the rows used for early stopping."""
+    score_target: str = "inverse_rank"
+    """What the Ranking Network regresses on, and the relevance of the val NDCG@5 that selects the
+    epoch: ``inverse_rank`` (the shipped weights), ``misplaced`` or ``misplaced_first`` (see
+    :func:`~.data.ranking_target`)."""
+
+    def __post_init__(self):
+        if self.score_target not in SCORE_TARGETS:
+            raise ValueError(f"unknown score_target {self.score_target!r}; known: {', '.join(SCORE_TARGETS)}")
 
 
 class _EmbeddingTable:
@@ -80,14 +90,14 @@ def _variants(label: str, table: dict[str, tuple[str, ...]]) -> list[str]:
 class _PairSet:
     """Index arrays for a set of AMT rows, with the synonym variants of each room and receptacle."""
 
-    def __init__(self, rows: Sequence[AMTRow], table: _EmbeddingTable):
+    def __init__(self, rows: Sequence[AMTRow], table: _EmbeddingTable, target: str = "inverse_rank"):
         self.rows = list(rows)
         self.obj = table.idx([words(r.object) for r in rows])
         self.target_probable = torch.tensor(
             [0 if r.probable else 1 for r in rows]
         )  # class 0 = probable
         self.target_score = torch.tensor(
-            [r.mean_inverse_rank_score for r in rows], dtype=torch.float32
+            [ranking_target(r, target) for r in rows], dtype=torch.float32
         )
         # Variant v of a row: (room text idx, receptacle text idx, phrase idx). Variant 0 = original.
         self.variants: list[np.ndarray] = []
@@ -196,7 +206,8 @@ def _train(rows, model_cfg, cfg, encoder, log) -> TrainResult:
     model_cfg = replace(model_cfg, encoder=encoder.name)
 
     table = _EmbeddingTable(encoder, texts_for(train_rows) | texts_for(val_rows))
-    train_set, val_set = _PairSet(train_rows, table), _PairSet(val_rows, table)
+    train_set = _PairSet(train_rows, table, cfg.score_target)
+    val_set = _PairSet(val_rows, table, cfg.score_target)
     x_val = _features(model_cfg, table, val_set.obj, val_set.original())
     log(
         f"[uodm] {len({r.object for r in train_rows})} train objects ({len(train_rows)} pairs), "
@@ -241,7 +252,7 @@ def _train(rows, model_cfg, cfg, encoder, log) -> TrainResult:
                 r_loss.backward()
                 ropt.step()
                 r_sum += r_loss.item() * int(probable.sum())
-        val = ranking_metrics(val_rows, _scores(model_cfg, fnet, rnet, x_val))
+        val = ranking_metrics(val_rows, _scores(model_cfg, fnet, rnet, x_val), target=cfg.score_target)
         history.append(
             {
                 "epoch": epoch,
@@ -318,7 +329,7 @@ def cross_validate(
         scores = res.model.score_pairs(
             [r.object for r in test], [r.room for r in test], [r.receptacle for r in test]
         )
-        m = ranking_metrics(test, scores)
+        m = ranking_metrics(test, scores, target=cfg.score_target)
         log(
             f"[uodm] fold {i + 1}/{folds}: {m.n_objects} held-out train objects  NDCG@5 {m.ndcg:.4f}  "
             f"top1-probable {m.top1_probable:.3f}  (val {res.val.ndcg:.4f}, epoch {res.best_epoch})"

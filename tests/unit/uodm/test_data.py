@@ -68,3 +68,16 @@ def test_label_words():
     assert words("bath_sheet") == "bath sheet"
     assert words("Living_Room") == "living room"
     assert receptacle_phrase("living_room", "coffee_table") == "coffee table in the living room"
+
+
+def test_ranking_targets_order_misplaced_before_correct():
+    from mopor_maniskill.policies.uodm.data import AMTRow, ranking_target
+
+    put_away = AMTRow("mug", "kitchen", "top_cabinet", 8, 1, 1, 0.7, "probable", "train")
+    left_out = AMTRow("mug", "kitchen", "counter", 1, 8, 1, 0.4, "probable", "train")
+    assert ranking_target(put_away) == 0.7 and ranking_target(left_out) == 0.4
+    assert ranking_target(left_out, "misplaced") == pytest.approx(0.8)
+    assert ranking_target(put_away, "misplaced_first") == pytest.approx(0.5)
+    assert ranking_target(left_out, "misplaced_first") == pytest.approx(0.85)
+    with pytest.raises(ValueError, match="unknown ranking target"):
+        ranking_target(left_out, "tidy")

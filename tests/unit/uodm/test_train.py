@@ -65,3 +65,18 @@ def test_train_command_writes_a_loadable_checkpoint(amt_csv, tmp_path, capsys):
 def test_eval_rejects_unknown_split(amt_csv, tmp_path, capsys):
     rc = mopor(["uodm", "eval", "--data", str(amt_csv), "--split", "test", "--no-disk-cache"])
     assert rc == 1 and "no rows with object_split='test'" in capsys.readouterr().err
+
+
+def test_misplaced_target_trains_the_ranking_network_on_misplaced_counts(amt_rows, encoder):
+    base = _train(amt_rows, encoder, 3)
+    cfg = TrainConfig(seed=3, epochs=2, patience=2, max_train_objects=6, score_target="misplaced")
+    mis = train_uodm(amt_rows, SMALL, cfg, encoder=encoder, log=None)
+    assert mis.model.train_info["train_config"]["score_target"] == "misplaced"
+    # same seed, same filter targets: the filter network trains alike, the ranking network not
+    assert [h["filter_ce"] for h in mis.history] == [h["filter_ce"] for h in base.history]
+    assert [h["ranking_mse"] for h in mis.history] != [h["ranking_mse"] for h in base.history]
+
+
+def test_an_unknown_score_target_is_refused_naming_the_known_ones():
+    with pytest.raises(ValueError, match="misplaced_first"):
+        TrainConfig(score_target="correct")
