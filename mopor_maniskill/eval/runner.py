@@ -303,11 +303,15 @@ class EpisodeRunner:
         if not left:  # every receptacle tried once: a second pass over all but the explicit tries
             self._searched.clear()
             left = [r.receptacle_id for r in self.receptacles if r.receptacle_id not in self._tried.get(oid, set())]
+        # its own goal receptacle last: the shuffle moved it away from there, and an object still
+        # where it belongs needs no search (UODM scores the places objects are kept highest, so its
+        # first guess was often the goal receptacle: seed 41 multi-10-po, 6 of the 80 unseen objects)
+        goal = self.spec.object(oid).goal.receptacle_id
         if self.method.search == "uodm":
             sc = self._scores.get(self.wm.object(oid).label, {})
-            return tuple(sorted(((r, sc.get(r, 0.0)) for r in left), key=lambda t: -t[1]))
+            return tuple(sorted(((r, sc.get(r, 0.0)) for r in left), key=lambda t: (t[0] == goal, -t[1])))
         order = self._random_order.setdefault(oid, list(self.rng.permutation([r.receptacle_id for r in self.receptacles])))
-        return tuple((r, 0.0) for r in order if r in left)
+        return tuple(sorted(((r, 0.0) for r in order if r in left), key=lambda t: t[0] == goal))
 
     def _coverage_viewpoints(self) -> list[tuple[float, float]]:
         """Room centres, then a point in front of every receptacle (never opened), reachable only."""
