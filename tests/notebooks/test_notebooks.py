@@ -46,7 +46,9 @@ def _run(name: str, settings: str, kernel_dir: Path, monkeypatch, cwd: Path):
     code = [c for c in nb.cells if c.cell_type == "code"]
     assert "parameters" in code[0].metadata.get("tags", []), f"{name}: the first code cell must be the settings"
     code[0].source = settings
-    client = nbclient.NotebookClient(nb, kernel_name=KERNEL, timeout=CELL_TIMEOUT_S,
+    # coalesce_streams: the kernel flushes stdout on a timer, so one print() can arrive as two
+    # stream outputs ("navigate:" and " True ..."); merged, a printed line is one line again
+    client = nbclient.NotebookClient(nb, kernel_name=KERNEL, timeout=CELL_TIMEOUT_S, coalesce_streams=True,
                                      resources={"metadata": {"path": str(cwd)}})
     client.execute()  # raises CellExecutionError on the first failing cell
     return nb
@@ -84,7 +86,9 @@ def test_01_quickstart(kernel_dir, monkeypatch, tmp_path):
               'ASSET_TIER = "primitive"\n', kernel_dir, monkeypatch, tmp_path)
     text = _text(nb)
     assert _images(nb) >= 5  # ego views (3 times), map, rendered top-down view
-    assert "navigate: True" in text and "open: True" in text
+    said = [ln for ln in text.splitlines() if ln.startswith(("navigate:", "open:"))]
+    assert any(ln.startswith("navigate: True") for ln in said), said
+    assert any(ln.startswith("open: True") for ln in said), said
     line = next(ln for ln in text.splitlines() if ln.startswith("seen inside after opening:"))
     assert line.split(":", 1)[1].strip() not in ("[]", ""), line  # the fridge's content became visible
     assert "hidden before opening: True" in text
