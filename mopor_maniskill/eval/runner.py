@@ -111,6 +111,8 @@ class EpisodeOutcome:
     skills_s: float = 0.0
     wall_s: float = 0.0
     error: str = ""
+    goal_missed: tuple[str, ...] = ()
+    """Episode objects the goal-state exploration never perceived (their goals stay unknown)."""
     steps: list[StepRecord] = field(default_factory=list)
 
 
@@ -228,7 +230,21 @@ class EpisodeRunner:
         mem = self.goal_perceiver.memory
         self.goal_objects = self._fused(mem.objects)
         self.receptacles = self._fused(mem.receptacles)
+        seen = {o.object_id for o in self.goal_objects}
+        self.outcome.goal_missed = tuple(o.id for o in self.spec.objects if o.id not in seen)
+        if self.method.search == "oracle":
+            self.goal_objects = self._with_missed_goals(self.goal_objects)
         return rep
+
+    def _with_missed_goals(self, goal_objects):
+        """The oracle knows every goal: objects the goal-state exploration never saw (seed 53
+        multi-20-po ep 2: a marker beside a stapler on a desk) are added at their spec goal.
+        Without them the oracle's plan, made from the spec, named objects its world model
+        lacked. No other method can know them; their failed episodes name them (``run``)."""
+        seen = {o.object_id for o in goal_objects}
+        return tuple(goal_objects) + tuple(
+            ObjectEntry(o.id, o.category, o.goal.position, Box3D(o.goal.position, o.size, o.goal.yaw))
+            for o in self.spec.objects if o.id not in seen)
 
     def observe_current(self) -> WorldModel:
         """Algorithm 1 line 2: the shuffled state from the agent's first view."""
@@ -773,6 +789,8 @@ class EpisodeRunner:
         self.outcome.num_misplaced = int(info["num_misplaced"][0])
         if not self.outcome.success and not self.outcome.error:
             self.outcome.error = f"{self.outcome.num_misplaced} objects not at their goal"
+        if not self.outcome.success and self.outcome.goal_missed and self.method.search != "oracle":
+            self.outcome.error += f"; goal-state exploration missed {list(self.outcome.goal_missed)}"
         self.outcome.wall_s = time.perf_counter() - t0
         # skills: everything that is neither perception nor planning (motion, joints, physics, rendering)
         self.outcome.skills_s = self.outcome.wall_s - (self.outcome.perception_s - p0) - (self.outcome.planning_s - q0)

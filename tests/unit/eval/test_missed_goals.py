@@ -1,0 +1,45 @@
+"""Objects the goal-state exploration never perceived: the oracle still knows their goals.
+
+Seed 53 multi-20-po ep 2: marker_0 lay beside a stapler on a desk and no exploration view
+resolved it. The oracle's plan is made from the episode spec, so its world model must hold
+every spec object; before, the oracle crashed there with ``KeyError: unknown object 'marker_0'``.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import pytest
+
+from mopor_maniskill.benchmark.generator import generate_episode
+from mopor_maniskill.core.boxes import Box3D
+from mopor_maniskill.core.world_model import ObjectEntry, WorldModel
+from mopor_maniskill.eval.runner import EpisodeRunner
+
+
+@pytest.fixture(scope="module")
+def spec():
+    return generate_episode("multi-20-po", 53, 2)
+
+
+def _perceived(spec, missing: str) -> tuple[ObjectEntry, ...]:
+    return tuple(ObjectEntry(o.id, o.category, o.goal.position, Box3D(o.goal.position, o.size, o.goal.yaw))
+                 for o in spec.objects if o.id != missing)
+
+
+def test_the_oracle_world_model_holds_every_spec_object(spec):
+    goals = EpisodeRunner._with_missed_goals(SimpleNamespace(spec=spec), _perceived(spec, "marker_0"))
+    assert sorted(o.object_id for o in goals) == sorted(o.id for o in spec.objects)
+    wm = WorldModel.from_goal_state((0.0, 0.0, 0.0), goals, ())
+    marker = wm.object("marker_0")
+    truth = spec.object("marker_0")
+    assert marker.label == "marker"
+    assert marker.goal.box.center == truth.goal.position and marker.goal.box.size == truth.size
+
+
+def test_perceived_goals_are_kept_as_perceived(spec):
+    seen = _perceived(spec, "marker_0")
+    moved = ObjectEntry(seen[0].object_id, seen[0].label, (1.0, 2.0, 0.5), Box3D((1.0, 2.0, 0.5), seen[0].box.size))
+    goals = EpisodeRunner._with_missed_goals(SimpleNamespace(spec=spec), (moved,) + seen[1:])
+    assert goals[0] is moved  # only what was missed comes from the spec
+    assert len(goals) == len(spec.objects)
