@@ -21,9 +21,9 @@ import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import torch  # noqa: E402
+import torch
 
-from mopor_maniskill.eval.task import EvalConfig, EvalTask, run_task  # noqa: E402
+from mopor_maniskill.eval.task import EvalConfig, EvalTask, run_task
 
 TARGET_S = {"multi-10": 60.0, "multi-40": 300.0}
 

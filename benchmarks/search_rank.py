@@ -51,7 +51,7 @@ def ranks(spec, model: UODM, others: dict[str, UODM] | None = None) -> dict[str,
         cat = OBJECT_CATEGORIES[o.category]
         mis, tidy = dict(cat.misplaced), dict(cat.tidy)
 
-        def prior(r):
+        def prior(r, mis=mis, tidy=tidy):
             key = f"{room_type[r.room]}|{r.category}"
             return (mis.get(key, 0.0), tidy.get(key, 0.0))
 

@@ -20,7 +20,7 @@ MIN_MESA = (24, 3)
 def _mesa_version() -> tuple[int, int] | None:
     try:
         out = subprocess.run(["dpkg-query", "-W", "-f=${Version}", "mesa-vulkan-drivers"],
-                             capture_output=True, text=True, timeout=10).stdout
+                             capture_output=True, text=True, timeout=10, check=False).stdout
     except (OSError, subprocess.TimeoutExpired):
         return None
     m = re.match(r"(?:\d+:)?(\d+)\.(\d+)", out.strip())
@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     problems = diagnose()
     try:
         h, w = render_check()
-    except Exception as exc:  # report every cause we know of, then the renderer's own words
+    except Exception as exc:  # noqa: BLE001  (report every cause we know of, then the renderer's own words)
         print("mopor selfcheck: FAILED to render with SAPIEN.", file=sys.stderr)
         for p in problems or ["(no missing package detected)"]:
             print(f"  - {p}", file=sys.stderr)

@@ -506,7 +506,7 @@ class _Attempt:
                 occluders = self._occluders(spec, [spec.objects[i] for i in bad_fixed], fixed, start)
                 if not occluders:
                     raise GenerationError("a swap/blocked object's visibility does not match its class")
-                bad = sorted(set(i for i in bad if i not in fixed) | occluders)
+                bad = sorted({i for i in bad if i not in fixed} | occluders)
             for i in bad:
                 s, p = current.pop(i)
                 cur_occ.remove(s.key, i)

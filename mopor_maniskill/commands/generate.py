@@ -45,8 +45,8 @@ class GenerateArgs:
 
 def _split_of(a: GenerateArgs) -> SplitConfig:
     base = get_split(a.split)
-    over = {k: v for k, v in dict(n_objects=a.objects, n_visible=a.visible, n_po=a.po, n_fo=a.fo,
-                                  n_swap_pairs=a.swap_pairs, n_blocked=a.blocked, n_rooms=a.rooms).items()
+    over = {k: v for k, v in {"n_objects": a.objects, "n_visible": a.visible, "n_po": a.po, "n_fo": a.fo,
+                              "n_swap_pairs": a.swap_pairs, "n_blocked": a.blocked, "n_rooms": a.rooms}.items()
             if v is not None}
     if not over:
         return base
@@ -72,10 +72,10 @@ def main(argv: list[str]) -> int:
     a.out.mkdir(parents=True, exist_ok=True)
     for e in episodes:
         (a.out / f"{e.episode_id}.json").write_text(e.to_json())
-    index = dict(split=split.name, seed=a.seed, count=a.count, generator=GENERATOR_VERSION,
-                 split_config=dataclasses.asdict(split),
-                 episodes=[dict(episode_id=e.episode_id, file=f"{e.episode_id}.json", tags=dataclasses.asdict(e.tags))
-                           for e in episodes])
+    index = {"split": split.name, "seed": a.seed, "count": a.count, "generator": GENERATOR_VERSION,
+             "split_config": dataclasses.asdict(split),
+             "episodes": [{"episode_id": e.episode_id, "file": f"{e.episode_id}.json",
+                           "tags": dataclasses.asdict(e.tags)} for e in episodes]}
     (a.out / "index.json").write_text(json.dumps(index, indent=1) + "\n")
     print(f"wrote {len(episodes)} episodes of {split.name} to {a.out} in {time.time() - t0:.1f} s")
     return 0

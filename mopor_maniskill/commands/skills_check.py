@@ -62,7 +62,7 @@ def check(args: CheckArgs) -> int:
         source = args.split
         try:
             spec = generate_episode(args.split, args.seed, i)
-        except Exception as exc:  # the generator's GenerationError and contract errors
+        except Exception as exc:  # noqa: BLE001  (the generator's GenerationError and contract errors)
             if not args.fallback_default:
                 print(f"episode {i}: generator failed ({exc}); skipped")
                 n_skipped += 1
@@ -151,7 +151,7 @@ def perception(args: PerceptionArgs) -> int:
         try:
             spec = generate_episode(args.split, args.seed, i)
             source = args.split
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001  (as in skills check: a failed episode is reported, the rest run)
             if not args.fallback_default:
                 print(f"episode {i}: generator failed ({exc}); skipped")
                 continue

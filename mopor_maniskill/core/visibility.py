@@ -203,7 +203,7 @@ def object_visibility(spec: EpisodeSpec, phase: Literal["current", "goal"] = "cu
         others_inner = np.array([inner[k] for k in inner if k != o.id]).reshape(-1, 6)
         # ---- visible side
         pts = _sample_shape(o, pl)
-        u, v, depth, ok = _project(pts, cam_pos, cam_R, cfg, cfg.border_px)
+        _u, _v, _depth, ok = _project(pts, cam_pos, cam_R, cfg, cfg.border_px)
         seen = np.zeros(len(pts), dtype=bool)
         if ok.any():
             blocked = _rays_blocked(cam_pos, pts[ok], np.concatenate([static, others_outer]))
@@ -219,7 +219,7 @@ def object_visibility(spec: EpisodeSpec, phase: Literal["current", "goal"] = "cu
         m = cfg.hidden_margin_m
         box = outer[o.id] + np.array([-m, -m, -m, m, m, m])
         hp = _box_face_points(box, 6, include_bottom=True)
-        u, v, depth, ok = _project(hp, cam_pos, cam_R, cfg, -1.0)
+        _u, _v, _depth, ok = _project(hp, cam_pos, cam_R, cfg, -1.0)
         any_seen = False
         if ok.any():
             # the object's own support is part of the static boxes; points on the enlarged box's
@@ -252,7 +252,7 @@ def open_view_pixels(rec: ReceptacleSpec, xyz, size, static_opened: np.ndarray,
         bx, by = rec.pose.transform(0.0, -(rec.size[1] / 2 + d))
         pose = Pose2D(bx, by, math.atan2(xyz[1] - by, xyz[0] - bx))
         cam_pos, cam_R = camera_pose(pose)
-        u, v, depth, ok = _project(pts, cam_pos, cam_R, cfg, cfg.border_px)
+        _u, _v, _depth, ok = _project(pts, cam_pos, cam_R, cfg, cfg.border_px)
         if not ok.any():
             continue
         seen = np.zeros(len(pts), dtype=bool)

@@ -360,10 +360,9 @@ class EpisodeRunner:
             return False
         if self.outcome.n_steps >= self.step_limit:
             return True
-        if self.method.search == "coverage" and self._next_view >= len(self._viewpoints):
-            if all(o.status == "unseen" or o.object_id in self._abandoned
-                   for o in self.wm.objects if o.status != "done"):
-                return True  # nothing left to look at and nothing visible to move
+        if self.method.search == "coverage" and self._next_view >= len(self._viewpoints) and all(
+                o.status == "unseen" or o.object_id in self._abandoned for o in self.wm.objects if o.status != "done"):
+            return True  # nothing left to look at and nothing visible to move
         return all(o.status == "done" or o.object_id in self._abandoned for o in self.wm.objects)
 
     def _footprints(self) -> list[ObjectFootprint]:
@@ -739,11 +738,10 @@ class EpisodeRunner:
         ok = all(r.success for r in results)
         hit = a.object_id in found or self.wm.object(a.object_id).status != "unseen"
         empty: tuple[str, ...] = ()
-        if not coverage and ok and not hit:
-            # looked at (and into) it without the sought object: no unseen object is there
-            if not any(self._inside(o, a.receptacle_id) for o in found):
-                self._searched.add(a.receptacle_id)
-                empty = (a.receptacle_id,)
+        # looked at (and into) it without the sought object, nor any other unseen one inside
+        if not coverage and ok and not hit and not any(self._inside(o, a.receptacle_id) for o in found):
+            self._searched.add(a.receptacle_id)
+            empty = (a.receptacle_id,)
         tries = len(self._tried.get(a.object_id, ()))
         limit = self.config.max_searches_per_object or len(self.receptacles)
         if not hit and tries >= limit:
@@ -782,7 +780,7 @@ class EpisodeRunner:
                 self.outcome.error = f"step limit {self.step_limit} reached"
             elif self._abandoned:
                 self.outcome.error = f"gave up on {sorted(self._abandoned)}"
-        except Exception as exc:  # a crash is a recorded failure; the run goes on
+        except Exception as exc:  # noqa: BLE001  (a crash is a recorded failure; the run goes on)
             self.outcome.error = f"{type(exc).__name__}: {exc} | {_where(exc)}"
         info = self.u.evaluate()
         self.outcome.success = bool(info["success"][0]) and not self.outcome.error.startswith(("step limit",))
@@ -875,7 +873,7 @@ def make_env(spec: EpisodeSpec, config: EvalConfig, video: bool = False):
 
     import mopor_maniskill  # noqa: F401  (registers the env)
 
-    kw = dict(render_mode="rgb_array", human_render_camera_configs=dict(width=320, height=320)) if video else {}
+    kw = {"render_mode": "rgb_array", "human_render_camera_configs": {"width": 320, "height": 320}} if video else {}
     env = gym.make("MoPOR-Rearrange-v1", episode=spec.to_dict(), obs_mode="rgb+depth+segmentation",
                    control_mode="pd_base_pos", camera_width=config.camera, camera_height=config.camera,
                    asset_tier=config.asset_tier, **kw)
@@ -908,7 +906,7 @@ def run_episode_task(task) -> EpisodeRow:  # noqa: F821  (imported lazily below)
         out = EpisodeRunner(env, task.method, task.config, seed=task.seed * 1000 + task.index).run()
         if video:
             env.write(task.config.video_dir, f"{spec.episode_id}_{task.method}")
-    except Exception as exc:
+    except Exception as exc:  # noqa: BLE001  (an env that fails to build or reset: a recorded failure too)
         out.error = f"{type(exc).__name__}: {exc} | {_where(exc)}"
         out.success = False
     finally:

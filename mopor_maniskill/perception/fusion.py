@@ -136,7 +136,7 @@ class SceneMemory:
         return tuple(float(v) for v in acc[:3] / acc[3])
 
     def _label(self, key) -> str:
-        return sorted(self._labels[key].items(), key=lambda kv: (-kv[1], kv[0]))[0][0]
+        return min(self._labels[key].items(), key=lambda kv: (-kv[1], kv[0]))[0]
 
     def objects(self) -> tuple[ObjectEntry, ...]:
         """``O``: one entry per object instance seen."""

@@ -41,8 +41,9 @@ class MoPORBase(BaseAgent):
     urdf_path = _urdf_path()
     fix_root_link = True
     disable_self_collisions = True
-    base_joint_names = ["root_x_axis_joint", "root_y_axis_joint", "root_z_rotation_joint"]
-    keyframes = dict(rest=Keyframe(pose=sapien.Pose(), qpos=np.zeros(3)))
+    # ManiSkill reads these two as plain class attributes of a BaseAgent (a list, a dict)
+    base_joint_names = ["root_x_axis_joint", "root_y_axis_joint", "root_z_rotation_joint"]  # noqa: RUF012
+    keyframes = {"rest": Keyframe(pose=sapien.Pose(), qpos=np.zeros(3))}  # noqa: RUF012
     camera_width = 128
     camera_height = 128
 
@@ -60,7 +61,7 @@ class MoPORBase(BaseAgent):
         pos = PDJointPosControllerConfig(
             self.base_joint_names, lower=None, upper=None, stiffness=4000, damping=1000,
             force_limit=2000, normalize_action=False)
-        return dict(pd_base_vel=dict(base=vel), pd_base_pos=dict(base=pos))
+        return {"pd_base_vel": {"base": vel}, "pd_base_pos": {"base": pos}}
 
     @property
     def hold_link(self):

@@ -53,7 +53,7 @@ class MoPORRearrangeEnv(BaseEnv):
     :class:`SegmentInfo` (kind object / receptacle / wall / floor / agent, id, category, room).
     """
 
-    SUPPORTED_ROBOTS = ["mopor_base"]
+    SUPPORTED_ROBOTS = ["mopor_base"]  # noqa: RUF012  (a list, as ManiSkill's BaseEnv declares it)
     SUPPORTED_OBS_MODES = ("state", "state_dict", "none", "sensor_data", "any_textures", "pointcloud",
                            "rgb", "depth", "segmentation", "rgbd", "rgb+depth", "rgb+depth+segmentation",
                            "rgb+segmentation", "depth+segmentation")
@@ -146,7 +146,7 @@ class MoPORRearrangeEnv(BaseEnv):
         if self._in_step and not self.render_sensors_on_step and self._last_sensor_obs is not None:
             return dict(agent=self._get_obs_agent(), extra=self._get_obs_extra(info), **self._last_sensor_obs)
         obs = super()._get_obs_with_sensor_data(info, apply_texture_transforms)
-        self._last_sensor_obs = dict(sensor_param=obs["sensor_param"], sensor_data=obs["sensor_data"])
+        self._last_sensor_obs = {"sensor_param": obs["sensor_param"], "sensor_data": obs["sensor_data"]}
         return obs
 
     def _load_agent(self, options: dict):
@@ -299,15 +299,15 @@ class MoPORRearrangeEnv(BaseEnv):
             if oid != self._held and np.linalg.norm(pos[oid] - goal[oid]) <= SUCCESS_THRESHOLD_M:
                 at_goal += 1
         n = len(pos)
-        return dict(
-            success=torch.tensor([at_goal == n], dtype=torch.bool),
-            num_objects_at_goal=torch.tensor([at_goal], dtype=torch.int32),
-            num_misplaced=torch.tensor([n - at_goal], dtype=torch.int32),
-        )
+        return {
+            "success": torch.tensor([at_goal == n], dtype=torch.bool),
+            "num_objects_at_goal": torch.tensor([at_goal], dtype=torch.int32),
+            "num_misplaced": torch.tensor([n - at_goal], dtype=torch.int32),
+        }
 
     def _get_obs_extra(self, info: dict):
         q = self.agent.robot.get_qpos()[:, :3]
-        obs = dict(base_pose=q, holding=torch.tensor([[self._held is not None]], dtype=torch.bool))
+        obs = {"base_pose": q, "holding": torch.tensor([[self._held is not None]], dtype=torch.bool)}
         if "state" in self.obs_mode:
             obs["object_positions"] = torch.stack([a.pose.p[0] for a in self.scene_builder.objects.values()])[None]
         return obs

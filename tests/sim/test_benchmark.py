@@ -76,7 +76,7 @@ def test_objects_behind_doors_render_when_the_receptacle_is_open(envs, split, se
             env.reset(options={"episode": spec, "phase": phase})
             sid = next(k for k, v in u.segment_table.items() if v.kind == "object" and v.id == o.id)
 
-            def stand(d):
+            def stand(d, rec=rec, pl=pl):
                 x, y = rec.pose.transform(0.0, -(rec.size[1] / 2 + d))
                 yaw = math.atan2(pl.position[1] - y, pl.position[0] - x)
                 u.agent.robot.set_qpos(torch.tensor([[x, y, yaw]], dtype=torch.float32))

@@ -56,7 +56,7 @@ def test_obs_shapes_and_dtypes(spec, obs_mode):
     try:
         obs, _ = e.reset(seed=0)
         for _ in range(3):
-            obs, rew, term, trunc, info = e.step(e.action_space.sample())
+            obs, _rew, term, trunc, info = e.step(e.action_space.sample())
         assert torch.is_tensor(term) and torch.is_tensor(trunc)
         assert set(info) >= {"success", "num_objects_at_goal", "num_misplaced"}
         if obs_mode in ("rgbd", "rgb+depth+segmentation"):
@@ -102,9 +102,9 @@ def test_reset_seed_picks_the_episode_when_none_given():
 
 
 def test_goal_and_current_phases(env, spec):
-    obs, info = env.reset(options={"phase": "goal"})
+    _obs, info = env.reset(options={"phase": "goal"})
     assert bool(info["success"][0]) and int(info["num_misplaced"][0]) == 0
-    obs, info = env.reset()
+    _obs, info = env.reset()
     n_mis = sum(o.misplaced for o in spec.objects)
     assert env.unwrapped.phase == "current"
     assert int(info["num_misplaced"][0]) == n_mis > 0 and not bool(info["success"][0])

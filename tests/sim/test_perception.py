@@ -47,7 +47,7 @@ def _goal_reference(spec):
 
 
 def test_exploration_recovers_every_goal_object_in_gt_mode(explored):
-    env, spec, gt, _, report = explored
+    _env, spec, gt, _, report = explored
     assert report.n_failed == 0, [r.reason for r in report.results if not r.success]
     err = compare_entries(gt.memory.objects(), _goal_reference(spec))
     assert err.missed == () and err.mean_centroid_error_m < 1e-3 and err.wrong_labels == ()

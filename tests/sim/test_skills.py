@@ -71,7 +71,7 @@ def test_navigation_follows_the_path_through_doorways_and_measures_metres(env):
 
 def test_unreachable_and_unknown_targets_fail_with_a_reason(env):
     ctx = SkillContext(env)
-    x0, y0, x1, y1 = ctx.spec.layout.bounds
+    _x0, _y0, x1, y1 = ctx.spec.layout.bounds
     res = navigate(ctx, (x1 + 5.0, y1 + 5.0))
     assert not res.success and "no path" in res.reason and res.sim_steps == 0
     assert "unknown navigation target" in navigate(ctx, "no_such_thing").reason

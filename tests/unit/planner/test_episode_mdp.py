@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-from mopor_maniskill.benchmark.generator import generate_episode
 from mopor_maniskill.policies.planner.episode_mdp import mdp_from_episode
 from mopor_maniskill.policies.planner.oracle import oracle_solution
+
+from mopor_maniskill.benchmark.generator import generate_episode
 
 # this episode has dice_set_0 and tv_remote_0 trading the two shelves of one cabinet
 SHELF_SWAP = ("multi-10-fo", 1, 15)

@@ -87,8 +87,9 @@ def test_refine_order_improves_an_order_cost_and_keeps_precedences():
 
 
 def test_held_karp_names_a_precedence_cycle_or_an_unreachable_leg():
-    from mopor_maniskill.core.planning import PlanningStateError
     from mopor_maniskill.policies.planner.oracle import ChainProblem
+
+    from mopor_maniskill.core.planning import PlanningStateError
 
     p = _problem(0, 4, False)
     cyclic = ChainProblem(p.start, p.cost, (1 << 1, 1 << 0, 0, 0))  # 0 after 1 and 1 after 0
