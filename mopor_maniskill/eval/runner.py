@@ -15,7 +15,8 @@ One episode, for one :class:`~mopor_maniskill.eval.methods.Method`:
    greedy, or the full-knowledge oracle) picks one object → the skills pick-place it (to its
    goal or its buffer), or search for it (go to the receptacle, open it if articulated, look;
    pick-place if found, else drop that receptacle from its candidates). Objects seen on the
-   way are discovered. Stops when every known object is done, or at the step limit (a failure).
+   way are discovered. Stops when every known object is done, or at the step limit, or when
+   the base no longer moves (``STUCK_STEPS``); the last two are failures, their ``error`` says which.
 
 What the planner sees comes from perception only (``gt``: simulator poses of what the camera
 sees; ``rgbd``: boxes from depth). The skills localise the object they are told to pick
@@ -116,6 +117,14 @@ class EpisodeOutcome:
     steps: list[StepRecord] = field(default_factory=list)
 
 
+STUCK_STEPS = 4
+"""A run ends once this many high-level steps in a row failed with a drive that stopped short
+while the base stayed within ``STUCK_M`` of where it was: a base caught on furniture does not
+come free (seed 41 multi-20-po ep 14, ours-gt: wedged against a wardrobe at step 27, the next
+63 steps moved it 0 m until the step limit)."""
+
+STUCK_M = 0.02
+
 CLEARED_GOAL_M = 0.3
 """An object given up after failed carries is tried again once another object is carried away
 from within this distance of its goal (what blocked it may have been that object)."""
@@ -196,6 +205,9 @@ class EpisodeRunner:
         # while the perceived centre can still fall within the done radius of the perceived goal)
         self._missed_goal: set[str] = set()
         self._oracle_buffers: dict = {}  # the oracle's planned buffers (object id -> resolved goal)
+        self._stalls = 0  # failed steps in a row that stopped short without moving the base
+        self._stall_pose: tuple[float, float, float] | None = None
+        self._stuck = ""  # why the run ended early: the base no longer moves
 
     # ------------------------------------------------------------------ timing
     def _timed_process(self, obs):
@@ -355,10 +367,10 @@ class EpisodeRunner:
     # ------------------------------------------------------------------ decide
     @property
     def finished(self) -> bool:
-        """Every object done or given up, or the step limit reached."""
+        """Every object done or given up, the step limit reached, or the base stuck (``STUCK_STEPS``)."""
         if self.wm is None:
             return False
-        if self.outcome.n_steps >= self.step_limit:
+        if self.outcome.n_steps >= self.step_limit or self._stuck:
             return True
         if self.method.search == "coverage" and self._next_view >= len(self._viewpoints) and all(
                 o.status == "unseen" or o.object_id in self._abandoned for o in self.wm.objects if o.status != "done"):
@@ -527,7 +539,24 @@ class EpisodeRunner:
             rec = self._pick_place(a.object_id, a.target, decision.resolution)
         self.outcome.steps.append(rec)
         self.outcome.skills_s += time.perf_counter() - t - (self.outcome.perception_s - p0)
+        self._note_stall(rec)
         return rec
+
+    def _note_stall(self, rec: StepRecord) -> None:
+        """Count the failed steps in a row whose drives stopped short, each after the first ending
+        where the one before it ended (``STUCK_M``); at ``STUCK_STEPS`` the run is over, and its
+        error names where the base is and what it touches."""
+        pose = self._pose()
+        still = self._stall_pose is not None and math.dist(pose[:2], self._stall_pose[:2]) <= STUCK_M
+        self._stall_pose = pose
+        if rec.success or "short of" not in rec.reason:
+            self._stalls = 0
+            return
+        self._stalls = self._stalls + 1 if still else 1
+        if self._stalls >= STUCK_STEPS and not self._stuck:
+            touching = self.u.agent_contacts() if hasattr(self.u, "agent_contacts") else ()
+            self._stuck = (f"base stuck at ({pose[0]:.2f}, {pose[1]:.2f}): {self._stalls} steps in a row "
+                           f"stopped short without moving it (touching {list(touching)})")
 
     def _begin(self) -> int:
         return len(self.ctx.trajectory)
@@ -776,7 +805,9 @@ class EpisodeRunner:
             self.observe_current()
             while not self.finished:
                 self.execute(self.decide())
-            if self.outcome.n_steps >= self.step_limit and not self._all_done():
+            if self._stuck and not self._all_done():
+                self.outcome.error = self._stuck
+            elif self.outcome.n_steps >= self.step_limit and not self._all_done():
                 self.outcome.error = f"step limit {self.step_limit} reached"
             elif self._abandoned:
                 self.outcome.error = f"gave up on {sorted(self._abandoned)}"

@@ -246,6 +246,28 @@ class MoPORRearrangeEnv(BaseEnv):
             if joint is None or j.name == joint:
                 art.joints_map[j.name].set_drive_target(j.lower + fraction * (j.upper - j.lower))
 
+    def agent_contacts(self) -> tuple[str, ...]:
+        """What touches the agent now, from the physics contacts (CPU sim): receptacle and object
+        ids, and ``wall:K`` for walls; the floor is left out. Sorted, each once; empty on the GPU
+        sim. Used to name what a base that no longer moves is caught on."""
+        if self.gpu_sim_enabled:
+            return ()
+        agent = self.agent.robot.name
+        found = set()
+        for c in self.scene.px.get_contacts():
+            names = []
+            for b in c.bodies:
+                art = getattr(b, "articulation", None)
+                names.append(art.name if art is not None else b.entity.name)
+            if not any(n.endswith(agent) for n in names):
+                continue
+            for n in names:
+                tag = n.split("_", 1)[1] if n.startswith("scene-") else n  # "scene-0_rec:..." -> "rec:..."
+                if n.endswith(agent) or tag.startswith("floor:"):
+                    continue
+                found.add(tag.split(":", 1)[1] if tag.startswith(("rec:", "obj:")) else tag)
+        return tuple(sorted(found))
+
     def receptacle_qpos(self, receptacle_id: str) -> np.ndarray:
         art = self.scene_builder.receptacles[receptacle_id]
         return art.get_qpos()[0].cpu().numpy()

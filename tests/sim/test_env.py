@@ -267,3 +267,17 @@ def test_real_asset_tier_builds_and_renders(tmp_path, monkeypatch):
 def test_unknown_asset_tier_is_refused(spec):
     with pytest.raises(ValueError, match="asset_tier"):
         gym.make(ENV_ID, episode=spec.to_dict(), asset_tier="fancy")
+
+
+def test_agent_contacts_name_the_receptacle_the_base_presses_against(env, spec):
+    from mopor_maniskill.core.agent_model import AGENT_RADIUS_M
+
+    env.reset()
+    rec = next(r for r in spec.receptacles if not r.articulated)
+    assert rec.id not in env.unwrapped.agent_contacts()
+    _look_at(env, spec, rec.id, dist=AGENT_RADIUS_M - 0.03)  # 3 cm into its front
+    for _ in range(2):
+        env.step(np.zeros(3, dtype=np.float32))
+    touching = env.unwrapped.agent_contacts()
+    assert rec.id in touching, touching
+    assert not any(t.startswith("floor") for t in touching)
