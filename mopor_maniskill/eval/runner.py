@@ -543,9 +543,10 @@ class EpisodeRunner:
         return rec
 
     def _note_stall(self, rec: StepRecord) -> None:
-        """Count the failed steps in a row whose drives stopped short, each after the first ending
-        where the one before it ended (``STUCK_M``); at ``STUCK_STEPS`` the run is over, and its
-        error names where the base is and what it touches."""
+        """Count the failed steps in a row whose drives stopped short (navigate's reason "stopped
+        ... short of ..."), each after the first ending where the one before it ended
+        (``STUCK_M``); at ``STUCK_STEPS`` the run is over, and its error names where the base is
+        and what it touches."""
         pose = self._pose()
         still = self._stall_pose is not None and math.dist(pose[:2], self._stall_pose[:2]) <= STUCK_M
         self._stall_pose = pose
