@@ -212,7 +212,7 @@ def draw_resolution(spec: EpisodeSpec, resolution, ax=None, title: str | None = 
 
 def q_values(runner, state) -> dict[str, float]:
     """The planner's Q value of every valid action (DSG-CQL; empty for planners without one)."""
-    planner = runner._planner_for_episode()
+    planner = runner.planner()
     fn = getattr(planner, "q_values", None)
     return dict(fn(state)) if fn is not None else {}
 

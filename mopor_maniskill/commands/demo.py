@@ -79,7 +79,8 @@ def run_demo(args: DemoArgs, log=print) -> dict:
     from mopor_maniskill.eval.driver import finalize
     from mopor_maniskill.eval.methods import get_method
     from mopor_maniskill.eval.results import ResultsWriter
-    from mopor_maniskill.eval.runner import EpisodeRunner, episode_row, make_env
+    from mopor_maniskill.eval.episode_task import episode_row, make_env
+    from mopor_maniskill.eval.runner import EpisodeRunner
     from mopor_maniskill.eval.summary import git_sha, now
     from mopor_maniskill.eval.task import EvalConfig, EvalTask, config_hash
     from mopor_maniskill.notebook_helpers import camera_images

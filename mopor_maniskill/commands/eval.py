@@ -21,7 +21,7 @@ from pathlib import Path
 
 import tyro
 
-from mopor_maniskill.eval.methods import method_names
+from mopor_maniskill.eval.methods import MethodError, get_method, method_names
 
 DEFAULT_METHODS = ("ours", "ours-gt", "ours-rs", "ours-ge", "ours-hp", "oracle")
 
@@ -81,10 +81,12 @@ def _eval(argv: list[str]) -> int:
     from mopor_maniskill.eval.task import EvalConfig
 
     args = tyro.cli(EvalArgs, args=argv, prog="mopor eval")
-    unknown = [m for m in args.methods if m not in method_names()]
-    if unknown:
-        print(f"mopor eval: unknown methods {unknown}; known: {method_names()}", file=sys.stderr)
-        return 2
+    for m in args.methods:  # registered names, or module:ATTRIBUTE naming a Method
+        try:
+            get_method(m)
+        except MethodError as exc:
+            print(f"mopor eval: --methods: {exc}", file=sys.stderr)
+            return 2
     try:
         shard = parse_shard(args.shard)
     except ValueError as exc:
@@ -152,8 +154,6 @@ def main(argv: list[str]) -> int:
     if argv and argv[0] == "summarize":
         return _summarize(argv[1:])
     if argv and argv[0] == "methods":
-        from mopor_maniskill.eval.methods import get_method
-
         for m in method_names():
             print(f"  {m:8s} {get_method(m).description}")
         return 0

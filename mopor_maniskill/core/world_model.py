@@ -22,6 +22,7 @@ from .boxes import Box3D, BoxArray, boxes_overlap_matrix
 from .navgrid import M2D
 from .planning import CallableMetric, EuclideanMetric, ObjectState, PlanningState, Point
 from .receptacle_grid import ReceptacleGrid
+from .status import SkillStatus
 
 __all__ = [
     "AT_GOAL_M",
@@ -245,6 +246,12 @@ class WorldModel:
         pose = self.agent_pose if agent_pose is None else agent_pose
         return replace(self, objects=tuple(objs), agent_pose=_xyz(pose, "agent_pose"))
 
+    def with_object(self, object_id: str, **changes) -> WorldModel:
+        """One object's belief changed (``current``, ``status``, ...); the others as they are."""
+        self.object(object_id)  # unknown ids are an error
+        return replace(self, objects=tuple(replace(o, **changes) if o.object_id == object_id else o
+                                           for o in self.objects))
+
     def with_candidates(self, candidates: Mapping[str, tuple[str, ...]]) -> WorldModel:
         """Set the candidate receptacles of unseen objects (UODM's ranking)."""
         objs = tuple(replace(o, candidate_receptacles=tuple(candidates[o.object_id]))
@@ -268,6 +275,8 @@ class SkillResult:
     the control steps used; ``seen_objects`` / ``seen_receptacles`` the ids perceived on the way
     (views every ~0.5 m of motion and at the end); ``seen_empty_receptacles`` those seen with
     none of the sought objects on or in them. ``reason`` is empty exactly when ``success``.
+    ``status`` is the code every rule keys on (:class:`~mopor_maniskill.core.status.SkillStatus`):
+    ``OK`` exactly when ``success``; a failure must name its code (``reason`` is for people).
     """
 
     skill: str
@@ -279,11 +288,17 @@ class SkillResult:
     seen_receptacles: tuple[str, ...] = ()
     seen_empty_receptacles: tuple[str, ...] = ()
     detail: dict = field(default_factory=dict)
+    status: SkillStatus | None = None
 
     def __post_init__(self):
         if self.success == bool(self.reason):
             raise WorldModelError(f"SkillResult {self.skill}: reason must be empty exactly when success "
                                   f"(success={self.success}, reason={self.reason!r})")
+        if self.status is None and self.success:
+            object.__setattr__(self, "status", SkillStatus.OK)
+        if not isinstance(self.status, SkillStatus) or (self.status is SkillStatus.OK) != self.success:
+            raise WorldModelError(f"SkillResult {self.skill}: status must be OK exactly when success, and a "
+                                  f"failure needs a SkillStatus code (success={self.success}, status={self.status!r})")
         if not (self.traversal_m >= 0 and math.isfinite(self.traversal_m)):
             raise WorldModelError(f"SkillResult {self.skill}: traversal_m must be finite and >= 0, got {self.traversal_m}")
 

@@ -2,18 +2,21 @@
 
 The paper's Table 1 compares its full method with ablations; we add a full-knowledge oracle.
 A method is data, not code: the runner (:mod:`.runner`) reads its fields. A new method is one
-:func:`register` line (duplicate names are rejected).
+:func:`register` line (duplicate names are rejected). A method of your own needs no edit of
+the package: name it as ``module:ATTRIBUTE`` (a :class:`Method` in an importable module) to
+``mopor eval --methods``; its ``search`` and ``planner`` may be ``module:Class`` too (see
+docs/design.md, Plugging in a method).
 """
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
 from typing import Literal
 
-__all__ = ["Method", "MethodError", "get_method", "method_names", "register"]
+__all__ = ["Method", "MethodError", "get_method", "load_object", "method_names", "register"]
 
 Perception = Literal["gt", "rgbd"]
-SearchPolicy = Literal["uodm", "random", "coverage", "oracle"]
 
 
 class MethodError(KeyError):
@@ -27,26 +30,24 @@ class MethodError(KeyError):
 class Method:
     """One row of Table 1.
 
-    ``perception``: 'rgbd' (geometry from depth) or 'gt' (simulator poses). ``search``: where
-    unseen objects are looked for: 'uodm' (ranked by UODM), 'random' (uniformly random
-    receptacle order), 'coverage' (explore before rearranging: a greedy tour of viewpoints
-    while any object is unseen, never opening a receptacle) or 'oracle' (every object's
-    current position is known from the start). ``planner``: a
-    :func:`mopor_maniskill.policies.planner.registry.make_planner` name, or 'oracle' (the
-    optimal full-knowledge order).
+    ``perception``: 'rgbd' (geometry from depth) or 'gt' (simulator poses). ``search``: a
+    search strategy of :mod:`.searchers` ('uodm': ranked by UODM, 'random': uniformly random
+    receptacle order, 'coverage': explore before rearranging, never opening a receptacle,
+    'oracle': every object's current position is known from the start) or ``module:Class``.
+    ``planner``: a :func:`mopor_maniskill.policies.planner.registry.make_planner` name, 'oracle'
+    (the optimal full-knowledge order) or ``module:Class`` (a planner with ``reset(seed)`` and
+    ``act(state) -> Action``).
     """
 
     name: str
     perception: Perception
-    search: SearchPolicy
+    search: str
     planner: str
     description: str
 
     def __post_init__(self):
         if self.perception not in ("gt", "rgbd"):
             raise MethodError(f"method {self.name}: perception must be 'gt' or 'rgbd', got {self.perception!r}")
-        if self.search not in ("uodm", "random", "coverage", "oracle"):
-            raise MethodError(f"method {self.name}: unknown search policy {self.search!r}")
         if (self.search == "oracle") != (self.planner == "oracle"):
             raise MethodError(f"method {self.name}: the oracle planner needs oracle search (full knowledge) and back")
 
@@ -62,9 +63,30 @@ def register(method: Method) -> Method:
 
 
 def get_method(name: str) -> Method:
-    if name not in _REGISTRY:
-        raise MethodError(f"unknown method {name!r}; known: {method_names()}")
-    return _REGISTRY[name]
+    """A registered method, or the :class:`Method` that ``module:ATTRIBUTE`` names."""
+    if name in _REGISTRY:
+        return _REGISTRY[name]
+    if ":" in name:
+        obj = load_object(name)
+        if not isinstance(obj, Method):
+            raise MethodError(f"method {name!r} names a {type(obj).__name__}, not a Method")
+        return obj
+    raise MethodError(f"unknown method {name!r}; known: {method_names()} (or module:ATTRIBUTE)")
+
+
+def load_object(spec: str):
+    """The object ``module:attribute`` names (the module must be importable)."""
+    module, _, attr = spec.partition(":")
+    if not module or not attr:
+        raise MethodError(f"{spec!r} is not of the form module:attribute")
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as exc:
+        raise MethodError(f"cannot import {module!r} for {spec!r}: {exc}") from exc
+    try:
+        return getattr(mod, attr)
+    except AttributeError:
+        raise MethodError(f"module {module!r} has no attribute {attr!r}") from None
 
 
 def method_names() -> list[str]:

@@ -28,8 +28,11 @@ import platform
 import socket
 import subprocess
 import sys
+from collections import Counter
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+
+from mopor_maniskill.core.status import failure_codes
 
 from .rows import EpisodeRow
 
@@ -58,7 +61,7 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
     "split", "method", "episodes", "n_objects", "n_visible", "n_po", "n_fo", "n_swap_pairs",
     "successes", "success_rate", "srn", "eod", "eod_episodes", "eod_mean_searched", "ttl_m", "ttl_episodes",
     "paired_episodes", "paired_ttl_m", "oracle_ttl_m", "ttl_over_oracle", "mean_steps",
-    "mean_search_attempts", "mean_wall_s", "errors",
+    "mean_search_attempts", "mean_wall_s", "errors", "failures",
 )
 """Keys of every :func:`summarize` record (and the columns of ``summary.csv``)."""
 
@@ -157,8 +160,16 @@ def summarize(rows: Iterable[EpisodeRow], methods: Sequence[str] | None = None,
                 "mean_search_attempts": _mean([r.n_search_attempts for r in g]),
                 "mean_wall_s": _mean([r.wall_s for r in g if _finite(r.wall_s)]),
                 "errors": sum(1 for r in g if r.error),
+                "failures": failure_counts(g),
             })
     return out
+
+
+def failure_counts(rows: Iterable[EpisodeRow]) -> str:
+    """Failed rows counted by the first failure code of their ``error`` (``"gave_up=2 crash=1"``,
+    most frequent first; ``uncoded`` for an error without a code); empty when none failed."""
+    counts = Counter((failure_codes(r.error) or ["uncoded"])[0] for r in rows if not r.success)
+    return " ".join(f"{code}={n}" for code, n in sorted(counts.items(), key=lambda t: (-t[1], t[0])))
 
 
 def _csv_value(v) -> str:
@@ -229,11 +240,11 @@ def write_summary_md(rows: Iterable[EpisodeRow], path: str | os.PathLike,
              "successful episode, mean over successes (NC: none)."),
             "", "## Per split and method", ""]
     header = ["Split", "Method", "Episodes", "Success", "SRN", "EOD", "TTL (m)", "Oracle TTL (m)",
-              "TTL / oracle", "Steps", "Searches", "Errors"]
+              "TTL / oracle", "Steps", "Searches", "Errors", "Failures by code"]
     body = [[r["split"], method_label(r["method"]), str(r["episodes"]), _fmt(r["success_rate"]),
              _fmt(r["srn"]), _fmt(r["eod"]), _fmt(r["ttl_m"]), _fmt(r["oracle_ttl_m"]),
              _fmt(r["ttl_over_oracle"]), _fmt(r["mean_steps"], 1), _fmt(r["mean_search_attempts"], 1),
-             str(r["errors"])] for r in recs]
+             str(r["errors"]), r["failures"] or "—"] for r in recs]
     out += _md_table(header, ["l", "l"] + ["r"] * (len(header) - 2), body)
     out += ["", ("Oracle TTL and TTL / oracle are over the episodes where both the method and the "
                  "oracle succeeded (ratio of the paired means).")]

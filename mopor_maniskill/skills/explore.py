@@ -16,15 +16,17 @@ import time
 from dataclasses import dataclass, replace
 
 from mopor_maniskill.core.agent_model import AGENT_RADIUS_M
+from mopor_maniskill.core.status import SkillStatus
 from mopor_maniskill.core.world_model import SkillResult
 
 from . import motion
-from .primitives import SkillContext, _Tracker, close_receptacle, navigate, open_receptacle
+from .primitives import SkillContext, ViewTracker, close_receptacle, navigate, open_receptacle
 from .scene import SWING_MARGIN_M, open_door_clearance, open_stand_distance, stand_candidates
 
 __all__ = [
     "ExplorationReport",
     "explore",
+    "joint_groups",
     "look_at_receptacle",
     "look_from_sides",
     "look_into",
@@ -48,7 +50,8 @@ class ExplorationReport:
         return sum(not r.success for r in self.results)
 
 
-def _groups(rec) -> list[tuple[str, ...]]:
+def joint_groups(rec) -> list[tuple[str, ...]]:
+    """The joints of ``rec`` opened together: all its doors as one group, each drawer alone."""
     doors = tuple(j.name for j in rec.joints if j.kind == "revolute")
     drawers = [(j.name,) for j in rec.joints if j.kind == "prismatic"]
     return ([doors] if doors else []) + drawers
@@ -119,7 +122,7 @@ def _optional_looks(ctx: SkillContext, stands, sought=(), max_snap_m: float = 0.
         app = ctx.geodesics.approach(stand, max_snap_m=max_snap_m)
         if app.ok:
             r = navigate(ctx, app.xy, face=face, sought=sought)
-            out.append(r if r.success else replace(r, skill="look", success=True, reason=""))
+            out.append(r if r.success else replace(r, skill="look", success=True, reason="", status=SkillStatus.OK))
     return out
 
 
@@ -137,10 +140,10 @@ def look_into(ctx: SkillContext, rec, group: tuple[str, ...], sought=(), sides: 
     travel = max((j.upper for j in rec.joints if j.name in group and j.kind == "prismatic"), default=0.0)
     if travel > 0:
         far = navigate(ctx, rec.id, distance_m=DRAWER_FAR_M + travel, sought=sought)
-        out.append(far if far.success else replace(far, skill="look", success=True, reason=""))
+        out.append(far if far.success else replace(far, skill="look", success=True, reason="", status=SkillStatus.OK))
     if any(j.name in group and j.kind == "revolute" for j in rec.joints):
         far = navigate(ctx, rec.id, distance_m=FAR_LOOK_M, sought=sought)
-        out.append(far if far.success else replace(far, skill="look", success=True, reason=""))
+        out.append(far if far.success else replace(far, skill="look", success=True, reason="", status=SkillStatus.OK))
         if sides:
             out.extend(look_from_sides(ctx, rec, sought))
     return out
@@ -174,10 +177,10 @@ def explore(ctx: SkillContext, spin_headings: int = 8, open_containers: bool = T
     for room in spec.layout.rooms:
         app = ctx.geodesics.approach(room.center)
         if not app.ok:
-            results.append(SkillResult("navigate", False, f"room {room.id}: {app.reason}"))
+            results.append(SkillResult("navigate", False, f"room {room.id}: {app.reason}", status=SkillStatus.NAV_NO_PATH))
             continue
         results.append(navigate(ctx, app.xy))
-        t = _Tracker(ctx)
+        t = ViewTracker(ctx)
         yaw0 = motion.base_pose(ctx.env)[2]
         for k in range(spin_headings):
             motion.turn_to(ctx.env, yaw0 + 2 * math.pi * k / spin_headings, on_step=t.on_step)
@@ -196,7 +199,7 @@ def explore(ctx: SkillContext, spin_headings: int = 8, open_containers: bool = T
         results.append(nav)
         if not (nav.success and open_containers):
             continue
-        for group in _groups(rec):
+        for group in joint_groups(rec):
             results.append(open_receptacle(ctx, rec.id, joint=group))
             results.extend(look_into(ctx, rec, group))
             results.append(navigate(ctx, rec.id, distance_m=open_stand_distance(rec)))

@@ -10,12 +10,14 @@ processed every ``render_every_m`` of travel and once at the end; what was seen 
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Iterable, Sequence
 
 import numpy as np
 
 from mopor_maniskill.core.episode import EpisodeSpec
 from mopor_maniskill.core.navgrid import M2D, Geodesics
+from mopor_maniskill.core.status import SkillStatus
 from mopor_maniskill.core.world_model import SkillResult
 from mopor_maniskill.perception import CameraFrame, PerceptionConfig, SceneMemory, detect
 
@@ -34,8 +36,20 @@ from .scene import (
     support_of,
 )
 
-__all__ = ["Perceiver", "SkillContext", "close_receptacle", "doors_drawn_in", "look", "navigate",
-           "open_receptacle", "pick", "place", "receptacle_contains"]
+__all__ = [
+    "Perceiver",
+    "SkillContext",
+    "ViewTracker",
+    "close_receptacle",
+    "doors_drawn_in",
+    "free_point_near",
+    "look",
+    "navigate",
+    "open_receptacle",
+    "pick",
+    "place",
+    "receptacle_contains",
+]
 
 
 class Perceiver:
@@ -78,19 +92,25 @@ class SkillContext:
         self.trajectory: list[tuple[float, float, float]] = []
         self.last_obs = None
         self.n_views = 0
+        self.perception_s = 0.0
+        """Seconds spent in :meth:`process` (perception of the views), summed."""
 
     # -------------------------------------------------------------- perception
     def process(self, obs) -> tuple[set[str], set[str]]:
         """Run perception on one observation; returns (object ids, receptacle ids) seen."""
-        frame = CameraFrame.from_obs(obs)
-        table = self.env.unwrapped.segment_table
-        boxes = gt_boxes(self.env)
-        self.n_views += 1
-        for p in self.perceivers:
-            p.memory.add(detect(frame, table, p.config, gt_boxes=boxes, labels=p.labels, rng=p.rng))
-        seen = detect(frame, table, self.watch, gt_boxes=boxes)
-        return ({d.instance_id for d in seen if d.kind == "object"},
-                {d.instance_id for d in seen if d.kind == "receptacle"})
+        t = time.perf_counter()
+        try:
+            frame = CameraFrame.from_obs(obs)
+            table = self.env.unwrapped.segment_table
+            boxes = gt_boxes(self.env)
+            self.n_views += 1
+            for p in self.perceivers:
+                p.memory.add(detect(frame, table, p.config, gt_boxes=boxes, labels=p.labels, rng=p.rng))
+            seen = detect(frame, table, self.watch, gt_boxes=boxes)
+            return ({d.instance_id for d in seen if d.kind == "object"},
+                    {d.instance_id for d in seen if d.kind == "receptacle"})
+        finally:
+            self.perception_s += time.perf_counter() - t
 
     @property
     def step_frames_current(self) -> bool:
@@ -104,7 +124,7 @@ class SkillContext:
         return self.last_obs
 
 
-class _Tracker:
+class ViewTracker:
     """Collects what one skill call saw, processing a view every ``every_m`` of travel."""
 
     def __init__(self, ctx: SkillContext):
@@ -142,7 +162,8 @@ class _Tracker:
                 self.positions[o] = pos[o]
 
     def result(self, skill: str, success: bool, reason: str = "", traversal_m: float = 0.0,
-               sought: Iterable[str] = (), **detail) -> SkillResult:
+               sought: Iterable[str] = (), status: SkillStatus = SkillStatus.OK, **detail) -> SkillResult:
+        """The :class:`SkillResult` of the call; a failure passes its ``status`` code."""
         sought = set(sought)
         spec = self.ctx.spec
         empty = []
@@ -152,7 +173,7 @@ class _Tracker:
                 empty.append(r)
         return SkillResult(skill, success, "" if success else (reason or "failed"), float(traversal_m),
                            int(self.steps), tuple(sorted(self.objects)), tuple(sorted(self.receptacles)),
-                           tuple(empty), dict(detail))
+                           tuple(empty), dict(detail), status)
 
 
 def receptacle_contains(rec, xyz, margin_m: float = 0.05, front_m: float = 0.45) -> bool:
@@ -171,7 +192,7 @@ def _face_yaw(pose, face_xy) -> float | None:
 # ------------------------------------------------------------------------------ skills
 def look(ctx: SkillContext, sought: Iterable[str] = ()) -> SkillResult:
     """Process the current view (no motion)."""
-    t = _Tracker(ctx)
+    t = ViewTracker(ctx)
     t.view()
     return t.result("look", True, sought=sought)
 
@@ -186,10 +207,10 @@ def navigate(ctx: SkillContext, target, face=None, sought: Iterable[str] = (), m
     context's (e.g. one with open doors drawn in). Metres travelled are summed from the base
     poses; a base that stops short (snagged) re-plans once from where it is.
     """
-    t = _Tracker(ctx)
+    t = ViewTracker(ctx)
     goal_xy, face_xy, why = _resolve_target(ctx, target, distance_m)
     if goal_xy is None:
-        return t.result("navigate", False, why, sought=sought)
+        return t.result("navigate", False, why, sought=sought, status=SkillStatus.NAV_NO_PATH)
     if face is not None:
         face_xy = (float(face[0]), float(face[1]))
     geo = ctx.geodesics if geodesics is None else geodesics
@@ -202,7 +223,8 @@ def navigate(ctx: SkillContext, target, face=None, sought: Iterable[str] = (), m
             geo = around
     path = geo.path((float(pose[0]), float(pose[1])), goal_xy)
     if not path.reachable:
-        return t.result("navigate", False, f"no path to {target!r}: {path.reason}", sought=sought)
+        return t.result("navigate", False, f"no path to {target!r}: {path.reason}", sought=sought,
+                        status=SkillStatus.NAV_NO_PATH)
     travelled, res = 0.0, None
     for attempt in range(2):  # a base snagged on a corner or a door re-plans once from where it is
         budget = min(max_steps, int(3 * path.length_m / (motion_speed_m_step(ctx))) + 200)
@@ -222,7 +244,8 @@ def navigate(ctx: SkillContext, target, face=None, sought: Iterable[str] = (), m
     if not res.reached:
         p = motion.base_pose(ctx.env)
         return t.result("navigate", False, f"stopped {np.linalg.norm(p[:2] - np.asarray(goal_xy)):.2f} m short of "
-                        f"{target!r}", travelled, sought=sought, path_length_m=float(path.length_m))
+                        f"{target!r}", travelled, sought=sought, status=SkillStatus.NAV_SHORT,
+                        path_length_m=float(path.length_m))
     return t.result("navigate", True, traversal_m=travelled, sought=sought, path_length_m=float(path.length_m))
 
 
@@ -276,7 +299,7 @@ def _resolve_target(ctx: SkillContext, target, distance_m: float | None = None):
             if sup is None:
                 # not on furniture (e.g. dropped on the floor): stop beside it, not on it (a base
                 # driven onto it shoves it along and stops short, every time)
-                near = _free_point_near(ctx, reach_xy)
+                near = free_point_near(ctx, reach_xy)
                 return (near[0] if near is not None else reach_xy), reach_xy, ""
             # the stand rule the oracle's StandPointMetric plans with; the nearest one is taken below
             cands = [(s, reach_xy) for s in reach_stand_points(ctx.geodesics, spec.receptacle(sup[0]), reach_xy)]
@@ -306,7 +329,7 @@ def _resolve_target(ctx: SkillContext, target, distance_m: float | None = None):
             if best is not None:
                 break
         if best is None and reach_xy is not None:
-            best = _free_point_near(ctx, reach_xy)
+            best = free_point_near(ctx, reach_xy)
         if best is None:
             return None, None, f"no reachable stand point for {target!r}"
         return best[0], best[1], ""
@@ -314,7 +337,7 @@ def _resolve_target(ctx: SkillContext, target, distance_m: float | None = None):
     return xy, None, ""
 
 
-def _free_point_near(ctx: SkillContext, xy, min_m: float = 0.35):
+def free_point_near(ctx: SkillContext, xy, min_m: float = 0.35):
     """Fallback stand point: the reachable free cell nearest to ``xy`` (at least ``min_m`` away)."""
     g = ctx.grid
     rows, cols = np.nonzero(ctx.geodesics.labels == ctx.geodesics.main_component)
@@ -329,7 +352,7 @@ def _free_point_near(ctx: SkillContext, xy, min_m: float = 0.35):
     return (float(pts[k, 0]), float(pts[k, 1])), (float(xy[0]), float(xy[1]))
 
 
-def _drive_joints(ctx: SkillContext, t: _Tracker, rid: str, names: Sequence[str], fraction: float,
+def _drive_joints(ctx: SkillContext, t: ViewTracker, rid: str, names: Sequence[str], fraction: float,
                   max_steps: int = 150) -> tuple[bool, np.ndarray]:
     """Set the drive targets and step until the joints stop moving. Success: every joint past
     ``OPEN_FRACTION`` of its travel (opening) or within ``1 - OPEN_FRACTION`` of closed (closing);
@@ -383,7 +406,7 @@ def _near_point(rec, xy) -> bool:
     return math.hypot(dx, dy) <= REACH_M
 
 
-def _turn_away_from(ctx: SkillContext, t: _Tracker, rid: str) -> None:
+def _turn_away_from(ctx: SkillContext, t: ViewTracker, rid: str) -> None:
     """Turn the base in place to face away from receptacle ``rid``'s centre."""
     cx, cy = ctx.spec.receptacle(rid).pose.transform(0.0, 0.0)
     p = motion.base_pose(ctx.env)
@@ -401,12 +424,13 @@ def close_receptacle(ctx: SkillContext, rid: str, joint=None, sought: Iterable[s
 
 
 def _open_close(ctx, rid, joint, fraction, skill, sought):
-    t = _Tracker(ctx)
+    t = ViewTracker(ctx)
     names, why = _joint_names(ctx, rid, joint)
     if names is None:
-        return t.result(skill, False, why, sought=sought)
+        return t.result(skill, False, why, sought=sought, status=SkillStatus.NOT_ARTICULATED)
     if not _near_receptacle(ctx, rid):
-        return t.result(skill, False, f"{rid} is out of reach ({REACH_M} m)", sought=sought)
+        return t.result(skill, False, f"{rid} is out of reach ({REACH_M} m)", sought=sought,
+                        status=SkillStatus.OUT_OF_REACH)
     if ctx.env.unwrapped.held_object is not None:
         # the carried object rides 0.35 m in front of the base at 0.9 m, the height of a cabinet's
         # top: facing the receptacle, it is in the swing of its doors (they stall against it)
@@ -415,27 +439,29 @@ def _open_close(ctx, rid, joint, fraction, skill, sought):
     t.view()
     if not ok:
         return t.result(skill, False, f"joints {names} of {rid} stopped at {np.round(frac, 2).tolist()} of "
-                        f"their travel ({skill})", sought=sought)
+                        f"their travel ({skill})", sought=sought, status=SkillStatus.JOINT_STALLED)
     return t.result(skill, True, sought=sought, joints=tuple(names), open_fraction=tuple(float(f) for f in frac))
 
 
 def pick(ctx: SkillContext, object_id: str, settle_steps: int = 3) -> SkillResult:
     """Magic grasp of ``object_id``: it must be within reach and its container open."""
-    t = _Tracker(ctx)
+    t = ViewTracker(ctx)
     u = ctx.env.unwrapped
     if object_id not in {o.id for o in ctx.spec.objects}:
-        return t.result("pick", False, f"unknown object {object_id!r}")
+        return t.result("pick", False, f"unknown object {object_id!r}", status=SkillStatus.UNKNOWN_OBJECT)
     if u.held_object is not None:
-        return t.result("pick", False, f"already holding {u.held_object}")
+        return t.result("pick", False, f"already holding {u.held_object}", status=SkillStatus.HOLDING_OTHER)
     # a closed container is named first: it is what the caller has to fix, wherever it stands
     sup = support_of(ctx.env, object_id)
     if sup is not None and not is_enclosure_open(ctx.env, *sup):
-        return t.result("pick", False, f"{object_id} is inside closed {sup[0]} ({sup[1]})")
+        return t.result("pick", False, f"{object_id} is inside closed {sup[0]} ({sup[1]})",
+                        status=SkillStatus.INSIDE_CLOSED)
     p = u.object_positions()[object_id]
     base = motion.base_pose(ctx.env)
     d = math.hypot(p[0] - base[0], p[1] - base[1])
     if d > REACH_M:
-        return t.result("pick", False, f"{object_id} is {d:.2f} m away (reach {REACH_M} m)")
+        return t.result("pick", False, f"{object_id} is {d:.2f} m away (reach {REACH_M} m)",
+                        status=SkillStatus.OUT_OF_REACH)
     u.attach(object_id)
     motion.hold(ctx.env, settle_steps, on_step=t.on_step)
     return t.result("pick", True, support=sup)
@@ -447,24 +473,28 @@ def place(ctx: SkillContext, object_id: str, position, yaw: float = 0.0, toleran
     ``tolerance_m`` of it and then stay put. A target another object occupies fails (nothing is
     released, the view of the occupant is processed): see
     :func:`~mopor_maniskill.skills.scene.occupant_at`."""
-    t = _Tracker(ctx)
+    t = ViewTracker(ctx)
     u = ctx.env.unwrapped
     if u.held_object != object_id:
-        return t.result("place", False, f"not holding {object_id} (holding {u.held_object})")
+        return t.result("place", False, f"not holding {object_id} (holding {u.held_object})",
+                        status=SkillStatus.HOLDING_OTHER)
     target = np.asarray(position, dtype=float).reshape(3)
     base = motion.base_pose(ctx.env)
     d = math.hypot(target[0] - base[0], target[1] - base[1])
     if d > REACH_M:
-        return t.result("place", False, f"target is {d:.2f} m away (reach {REACH_M} m)")
+        return t.result("place", False, f"target is {d:.2f} m away (reach {REACH_M} m)",
+                        status=SkillStatus.OUT_OF_REACH)
     sup = support_of(ctx.env, object_id, position=target)
     if sup is not None and not is_enclosure_open(ctx.env, *sup):
-        return t.result("place", False, f"target is inside closed {sup[0]} ({sup[1]})")
+        return t.result("place", False, f"target is inside closed {sup[0]} ({sup[1]})",
+                        status=SkillStatus.INSIDE_CLOSED)
     blocker = occupant_at(ctx.env, object_id, target, yaw)
     if blocker is not None:
         # look at what is in the way before anything else moves (a door shut after the failed
         # place would hide an occupant that was behind it, and the same carry would be retried)
         t.view()
-        return t.result("place", False, f"target is occupied by {blocker}")
+        return t.result("place", False, f"target is occupied by {blocker}", status=SkillStatus.TARGET_OCCUPIED,
+                        occupant=blocker)
     u.detach(tuple(float(v) for v in target + np.array([0, 0, 0.005])), float(yaw))
     motion.hold(ctx.env, settle_steps, on_step=t.on_step)
     p1 = u.object_positions()[object_id]
@@ -474,8 +504,10 @@ def place(ctx: SkillContext, object_id: str, position, yaw: float = 0.0, toleran
     drift = float(np.linalg.norm(p2 - p1))
     t.view()
     if err > tolerance_m:
-        return t.result("place", False, f"{object_id} settled {err * 100:.1f} cm from the target", error_m=err)
+        return t.result("place", False, f"{object_id} settled {err * 100:.1f} cm from the target",
+                        status=SkillStatus.PLACE_OFF_TARGET, error_m=err)
     if drift > 0.01:
-        return t.result("place", False, f"{object_id} still moving ({drift * 100:.1f} cm)", error_m=err)
+        return t.result("place", False, f"{object_id} still moving ({drift * 100:.1f} cm)",
+                        status=SkillStatus.PLACE_OFF_TARGET, error_m=err)
     return t.result("place", True, error_m=err, support=sup)
 

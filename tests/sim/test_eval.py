@@ -16,7 +16,8 @@ from mopor_maniskill.benchmark.generator import generate_episode
 from mopor_maniskill.core.planning import PickPlace, Search
 from mopor_maniskill.eval.driver import EvalRun, EvalRunError, run_eval
 from mopor_maniskill.eval.rows import COLUMNS
-from mopor_maniskill.eval.runner import EpisodeRunner, make_env
+from mopor_maniskill.eval.episode_task import make_env
+from mopor_maniskill.eval.runner import EpisodeRunner
 from mopor_maniskill.eval.task import EvalConfig
 from mopor_maniskill.skills.scene import object_yaw
 
@@ -69,9 +70,9 @@ def test_unseen_objects_are_discovered_and_the_episode_succeeds(stepped):
     n_unseen = runner.outcome.n_unseen_start
     assert n_unseen >= 1  # the split has partially observable objects
     found = {f for _, s in trace for f in s.found}
-    assert found == runner._unseen_start
+    assert found == runner.outcome.unseen_start
     assert runner.u.evaluate()["success"].item()
-    assert not runner._abandoned
+    assert not runner.abandoned
     # every object was put at its goal by a pick-place step (buffers are detours, not ends)
     placed = {s.object_id for _, s in trace if s.kind == "pick-place" and s.success}
     assert placed == {o.id for o in spec.objects}

@@ -23,7 +23,7 @@ from mopor_maniskill.skills.primitives import (
     place,
 )
 from mopor_maniskill.skills.scene import open_stand_distance, support_of
-from mopor_maniskill.skills.tidy import find_buffer
+from mopor_maniskill.skills.carry import find_buffer
 
 pytestmark = pytest.mark.sim
 
@@ -100,8 +100,8 @@ def test_pick_in_closed_fridge_fails_until_opened_then_place_settles(env):
     rid, sid, xyz = find_buffer(ctx, inside.id, (fridge.pose.x, fridge.pose.y))
     assert not spec.receptacle(rid).surface(sid).enclosed
     target = np.array(xyz)
-    from mopor_maniskill.skills.tidy import _navigate_to_place
-    assert _navigate_to_place(ctx, (rid, sid), target).success
+    from mopor_maniskill.skills.carry import navigate_to_place
+    assert navigate_to_place(ctx, (rid, sid), target).success
     put = place(ctx, inside.id, target)
     assert put.success, put.reason
     assert env.unwrapped.held_object is None
@@ -161,8 +161,8 @@ def test_a_place_onto_a_spot_another_object_occupies_fails_and_releases_nothing(
     assert navigate(ctx, carried.id).success
     assert pick(ctx, carried.id).success
     spot = u.object_positions()[occupant.id].copy()
-    from mopor_maniskill.skills.tidy import _navigate_to_place
-    assert _navigate_to_place(ctx, (occupant.current.receptacle_id, occupant.current.surface_id), spot).success
+    from mopor_maniskill.skills.carry import navigate_to_place
+    assert navigate_to_place(ctx, (occupant.current.receptacle_id, occupant.current.surface_id), spot).success
     res = place(ctx, carried.id, spot)
     assert not res.success and res.reason == f"target is occupied by {occupant.id}"
     assert u.held_object == carried.id
@@ -222,7 +222,7 @@ def test_a_place_into_a_fridge_does_not_drive_into_its_open_door():
     # of a banana and a plum ended "target is inside closed ..."
     from mopor_maniskill.benchmark.generator import generate_episode
     from mopor_maniskill.skills.scene import is_enclosure_open
-    from mopor_maniskill.skills.tidy import _navigate_to_place
+    from mopor_maniskill.skills.carry import navigate_to_place
 
     spec = generate_episode("multi-10-fo", 37, 5)
     e = gym.make("MoPOR-Rearrange-v1", episode=spec.to_dict(), obs_mode="rgb+depth+segmentation",
@@ -239,7 +239,7 @@ def test_a_place_into_a_fridge_does_not_drive_into_its_open_door():
         assert navigate(ctx, rid, distance_m=open_stand_distance(rec, holding=True)).success
         assert open_receptacle(ctx, rid).success
         goal = np.asarray(u.goal_positions_now()["banana_0"], dtype=float)
-        assert _navigate_to_place(ctx, (rid, sid), goal).success
+        assert navigate_to_place(ctx, (rid, sid), goal).success
         assert is_enclosure_open(e, rid, sid), u.receptacle_qpos(rid)
         put = place(ctx, "banana_0", goal, banana.goal.yaw)
         assert put.success, put.reason

@@ -6,10 +6,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from mopor_maniskill.core.boxes import Box3D
 from mopor_maniskill.core.planning import Search
-from mopor_maniskill.core.world_model import ObjectEntry, WorldModel
-from mopor_maniskill.eval.runner import EpisodeRunner, greedy_tour
+from mopor_maniskill.eval.searchers import CoverageSearch, greedy_tour, make_searcher
 
 
 def test_greedy_tour_always_goes_to_the_nearest_point_left():
@@ -21,28 +19,35 @@ def test_greedy_tour_always_goes_to_the_nearest_point_left():
     assert greedy_tour(d)[-1] == 2  # unreachable last
 
 
-def _world(seen_ids):
-    entries = [ObjectEntry(oid, "cup", (float(k), 0.0, 0.8), Box3D((float(k), 0.0, 0.8), (0.1, 0.1, 0.1)))
-               for k, oid in enumerate(["cup_0", "cup_1"])]
-    wm = WorldModel.from_goal_state((0.0, 0.0, 0.0), entries, [])
-    return wm.with_observations([e for e in entries if e.object_id in seen_ids])
+def _coverage(next_view=0):
+    s = CoverageSearch()
+    s.viewpoints = [(1.0, 1.0), (4.0, 1.0)]
+    s.next_view = next_view
+    return s
 
 
-def _runner(search, next_view=0, views=2, abandoned=()):
-    return SimpleNamespace(method=SimpleNamespace(search=search), _next_view=next_view,
-                           _viewpoints=[(1.0, 1.0)] * views, _abandoned=set(abandoned),
-                           _view_anchor=lambda k: f"rec_{k}")
+EPISODE = SimpleNamespace(receptacles=[SimpleNamespace(receptacle_id="rec_a", centroid=(1.0, 1.2, 0.5)),
+                                       SimpleNamespace(receptacle_id="rec_b", centroid=(4.2, 1.0, 0.5))])
 
 
 def test_coverage_explores_while_an_object_is_unseen_and_a_viewpoint_is_left():
-    wm = _world({"cup_0"})  # cup_1 unseen; cup_0 visible and movable, but exploration goes first
-    assert wm.object("cup_1").status == "unseen"
-    assert EpisodeRunner._exploration_step(_runner("coverage"), wm) == Search("cup_1", "rec_0")
-    assert EpisodeRunner._exploration_step(_runner("coverage", next_view=1), wm) == Search("cup_1", "rec_1")
+    # the viewpoint stands in as the receptacle nearest to it
+    assert _coverage().exploration_step(EPISODE, ["cup_1"]) == Search("cup_1", "rec_a")
+    assert _coverage(next_view=1).exploration_step(EPISODE, ["cup_1"]) == Search("cup_1", "rec_b")
     # the tour is over, or nothing is unseen (or left to look for): the planner decides
-    assert EpisodeRunner._exploration_step(_runner("coverage", next_view=2), wm) is None
-    assert EpisodeRunner._exploration_step(_runner("coverage"), _world({"cup_0", "cup_1"})) is None
-    assert EpisodeRunner._exploration_step(_runner("coverage", abandoned={"cup_1"}), wm) is None
-    # the other search policies interleave search and rearrangement through the planner
-    for search in ("uodm", "random", "oracle"):
-        assert EpisodeRunner._exploration_step(_runner(search), wm) is None
+    assert _coverage(next_view=2).exploration_step(EPISODE, ["cup_1"]) is None
+    assert _coverage().exploration_step(EPISODE, []) is None
+
+
+def test_coverage_offers_the_next_viewpoint_as_the_only_candidate_then_nothing():
+    s = _coverage()
+    assert s.candidates(EPISODE, "cup_1") == (("rec_a", 0.0),)
+    assert s.receptacle_positions(EPISODE, {"rec_a": (1.0, 1.2)})["rec_a"] == (1.0, 1.0)
+    s.next_view = 2
+    assert s.exhausted(EPISODE) and s.candidates(EPISODE, "cup_1") == ()  # the runner gives the object up
+
+
+def test_the_other_strategies_interleave_search_and_rearrangement_through_the_planner():
+    for name in ("uodm", "random", "oracle"):
+        assert make_searcher(name).exploration_step(EPISODE, ["cup_1"]) is None
+    assert make_searcher("oracle").full_knowledge and not make_searcher("uodm").full_knowledge

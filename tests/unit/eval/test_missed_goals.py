@@ -7,14 +7,12 @@ every spec object; before, the oracle crashed there with ``KeyError: unknown obj
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import pytest
 
 from mopor_maniskill.benchmark.generator import generate_episode
 from mopor_maniskill.core.boxes import Box3D
 from mopor_maniskill.core.world_model import ObjectEntry, WorldModel
-from mopor_maniskill.eval.runner import EpisodeRunner
+from mopor_maniskill.eval.runner import with_missed_goals
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +26,7 @@ def _perceived(spec, missing: str) -> tuple[ObjectEntry, ...]:
 
 
 def test_the_oracle_world_model_holds_every_spec_object(spec):
-    goals = EpisodeRunner._with_missed_goals(SimpleNamespace(spec=spec), _perceived(spec, "marker_0"))
+    goals = with_missed_goals(spec, _perceived(spec, "marker_0"))
     assert sorted(o.object_id for o in goals) == sorted(o.id for o in spec.objects)
     wm = WorldModel.from_goal_state((0.0, 0.0, 0.0), goals, ())
     marker = wm.object("marker_0")
@@ -40,6 +38,6 @@ def test_the_oracle_world_model_holds_every_spec_object(spec):
 def test_perceived_goals_are_kept_as_perceived(spec):
     seen = _perceived(spec, "marker_0")
     moved = ObjectEntry(seen[0].object_id, seen[0].label, (1.0, 2.0, 0.5), Box3D((1.0, 2.0, 0.5), seen[0].box.size))
-    goals = EpisodeRunner._with_missed_goals(SimpleNamespace(spec=spec), (moved,) + seen[1:])
+    goals = with_missed_goals(spec, (moved,) + seen[1:])
     assert goals[0] is moved  # only what was missed comes from the spec
     assert len(goals) == len(spec.objects)

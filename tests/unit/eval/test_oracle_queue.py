@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from mopor_maniskill.core.planning import ObjectState, PickPlace, PlanningState
-from mopor_maniskill.eval.runner import _OracleQueue
+from mopor_maniskill.eval.oracle_queue import OracleQueue
 
 
 class _Plan:
@@ -19,7 +19,7 @@ def _obj(oid, x, buffer=False, done=False, blocked=False):
 
 
 def _queue(*plan):
-    q = _OracleQueue(_Plan(plan))
+    q = OracleQueue(_Plan(plan))
     q.reset(0)
     return q
 
@@ -64,11 +64,9 @@ def test_when_no_entry_fits_the_runtime_decides():
 def test_a_missed_place_is_not_done_until_a_carry_home_succeeds():
     """The place skill said the object settled off the target (a bottle toppled in a fridge):
     a view whose perceived centre falls within the done radius does not make it done."""
-    from types import SimpleNamespace
-
     from mopor_maniskill.core.boxes import Box3D
     from mopor_maniskill.core.world_model import ObjectEntry, WorldModel
-    from mopor_maniskill.eval.runner import EpisodeRunner
+    from mopor_maniskill.eval.ledgers import not_done_while_missed
 
     box = Box3D((1.0, 1.0, 1.2), (0.07, 0.07, 0.2))
     goal = ObjectEntry("water_bottle_0", "water_bottle", box.center, box)
@@ -76,7 +74,5 @@ def test_a_missed_place_is_not_done_until_a_carry_home_succeeds():
     near = ObjectEntry("water_bottle_0", "water_bottle", (1.04, 1.03, 1.15), box)
     seen = wm.with_observations([near])
     assert seen.object("water_bottle_0").status == "done"
-    runner = SimpleNamespace(_missed_goal={"water_bottle_0"})
-    assert EpisodeRunner._unless_missed(runner, seen).object("water_bottle_0").status == "visible"
-    runner._missed_goal.clear()
-    assert EpisodeRunner._unless_missed(runner, seen).object("water_bottle_0").status == "done"
+    assert not_done_while_missed(seen, {"water_bottle_0"}).object("water_bottle_0").status == "visible"
+    assert not_done_while_missed(seen, set()).object("water_bottle_0").status == "done"

@@ -1,6 +1,6 @@
 """A carry whose place succeeded is not undone by a door that will not shut again.
 
-``_carry`` is driven with stand-in skills (no simulator): the sequence of skill calls is the
+``carry`` is driven with stand-in skills (no simulator): the sequence of skill calls is the
 contract under test.
 """
 
@@ -11,7 +11,8 @@ from types import SimpleNamespace
 import pytest
 
 from mopor_maniskill.core.world_model import SkillResult
-from mopor_maniskill.skills import tidy
+from mopor_maniskill.core.status import SkillStatus
+from mopor_maniskill.skills import carry
 
 
 def _ok(name):
@@ -28,29 +29,31 @@ def fake_skills(monkeypatch):
             return result(*a, **k)
         return f
 
-    monkeypatch.setattr(tidy, "support_of", lambda env, oid: None)  # picked from an open surface
-    monkeypatch.setattr(tidy, "is_enclosure_open", lambda env, rid, sid: True)
-    monkeypatch.setattr(tidy, "open_stand_distance", lambda rec, *a: 0.9)
-    monkeypatch.setattr(tidy, "_open_for", lambda run, rid, sid, sought: ("door_0_joint",))
-    monkeypatch.setattr(tidy, "_navigate_to_place", rec("navigate_to_place", _ok("navigate")))
-    monkeypatch.setattr(tidy, "navigate", rec("navigate", _ok("navigate")))
-    monkeypatch.setattr(tidy, "pick", rec("pick", _ok("pick")))
+    monkeypatch.setattr(carry, "support_of", lambda env, oid: None)  # picked from an open surface
+    monkeypatch.setattr(carry, "is_enclosure_open", lambda env, rid, sid: True)
+    monkeypatch.setattr(carry, "open_stand_distance", lambda rec, *a: 0.9)
+    monkeypatch.setattr(carry, "open_for", lambda run, rid, sid, sought: ("door_0_joint",))
+    monkeypatch.setattr(carry, "navigate_to_place", rec("navigate_to_place", _ok("navigate")))
+    monkeypatch.setattr(carry, "navigate", rec("navigate", _ok("navigate")))
+    monkeypatch.setattr(carry, "pick", rec("pick", _ok("pick")))
     state = SimpleNamespace(calls=calls, close_ok=[True], place_ok=True)
 
     def close(*a, **k):  # the n-th close attempt succeeds as state.close_ok[n] says (last repeats)
         n = min(calls.count("close") - 1, len(state.close_ok) - 1)
         ok = state.close_ok[n]
-        return SkillResult("close", ok, "" if ok else "stopped at [0.74]")
+        return SkillResult("close", ok, "" if ok else "stopped at [0.74]",
+                           status=None if ok else SkillStatus.JOINT_STALLED)
 
-    monkeypatch.setattr(tidy, "close_receptacle", rec("close", close))
-    monkeypatch.setattr(tidy, "place", rec(
-        "place", lambda *a, **k: SkillResult("place", state.place_ok, "" if state.place_ok else "fell off")))
+    monkeypatch.setattr(carry, "close_receptacle", rec("close", close))
+    monkeypatch.setattr(carry, "place", rec(
+        "place", lambda *a, **k: SkillResult("place", state.place_ok, "" if state.place_ok else "fell off",
+                                      status=None if state.place_ok else SkillStatus.PLACE_OFF_TARGET)))
     ctx = SimpleNamespace(env=None, spec=SimpleNamespace(receptacle=lambda rid: None))
-    return state, tidy._Run(ctx)
+    return state, carry.SkillRun(ctx)
 
 
 def _carry(run):
-    return tidy._carry(run, "peach_0", ("kitchen_0/fridge_0", "inside_2"), lambda: (8.4, 6.4, 1.2), 0.0)
+    return carry.carry(run, "peach_0", ("kitchen_0/fridge_0", "inside_2"), lambda: (8.4, 6.4, 1.2), 0.0)
 
 
 def test_close_after_place_is_attempted(fake_skills):
@@ -78,7 +81,7 @@ def test_close_failure_after_place_leaves_the_door_open_not_the_carry_failed(fak
 def test_failed_place_still_fails_the_carry_and_shuts_the_door_it_opened(fake_skills):
     state, run = fake_skills
     state.place_ok = False
-    with pytest.raises(tidy._Failed, match="fell off"):
+    with pytest.raises(carry.CarryFailed, match="fell off"):
         _carry(run)
     # a door left open is found open by later carries, which then never close it
     assert state.calls[-3:] == ["place", "navigate", "close"]
@@ -87,16 +90,16 @@ def test_failed_place_still_fails_the_carry_and_shuts_the_door_it_opened(fake_sk
 def test_a_stalled_close_after_a_failed_place_reports_the_place(fake_skills):
     state, run = fake_skills
     state.place_ok, state.close_ok = False, [False]
-    with pytest.raises(tidy._Failed, match="fell off"):
+    with pytest.raises(carry.CarryFailed, match="fell off"):
         _carry(run)
     assert state.calls.count("close") == 1
 
 
 def test_a_failed_place_closes_nothing_it_did_not_open(fake_skills, monkeypatch):
     state, run = fake_skills
-    monkeypatch.setattr(tidy, "_open_for", lambda run, rid, sid, sought: ())  # found open (or never shut)
+    monkeypatch.setattr(carry, "open_for", lambda run, rid, sid, sought: ())  # found open (or never shut)
     state.place_ok = False
-    with pytest.raises(tidy._Failed, match="fell off"):
+    with pytest.raises(carry.CarryFailed, match="fell off"):
         _carry(run)
     assert "close" not in state.calls
 
@@ -107,24 +110,26 @@ def stash_skills(monkeypatch):
     calls = []
     state = SimpleNamespace(calls=calls, buffer=("living_room_0/side_table_0", "top", (1.0, 2.0, 0.5)),
                             drive_ok=True, place_ok=True)
-    monkeypatch.setattr(tidy, "find_buffer", lambda ctx, oid, near_xy: state.buffer)
+    monkeypatch.setattr(carry, "find_buffer", lambda ctx, oid, near_xy: state.buffer)
 
     def drive(ctx, dst, xyz):
         calls.append(("navigate", dst))
-        return SkillResult("navigate", state.drive_ok, "" if state.drive_ok else "stopped 0.3 m short")
+        return SkillResult("navigate", state.drive_ok, "" if state.drive_ok else "stopped 0.3 m short",
+                           status=None if state.drive_ok else SkillStatus.NAV_SHORT)
 
     def put(ctx, oid, xyz, yaw):
         calls.append(("place", oid, tuple(xyz)))
-        return SkillResult("place", state.place_ok, "" if state.place_ok else "settled 9 cm from the target")
+        return SkillResult("place", state.place_ok, "" if state.place_ok else "settled 9 cm from the target",
+                           status=None if state.place_ok else SkillStatus.PLACE_OFF_TARGET)
 
-    monkeypatch.setattr(tidy, "_navigate_to_place", drive)
-    monkeypatch.setattr(tidy, "place", put)
-    return state, tidy._Run(SimpleNamespace(env=None))
+    monkeypatch.setattr(carry, "navigate_to_place", drive)
+    monkeypatch.setattr(carry, "place", put)
+    return state, carry.SkillRun(SimpleNamespace(env=None))
 
 
 def test_stash_puts_the_object_on_the_free_surface_found(stash_skills):
     state, run = stash_skills
-    xyz = tidy.stash(run, "pillow_0", (7.7, 4.3))
+    xyz = carry.stash(run, "pillow_0", (7.7, 4.3))
     assert tuple(xyz) == (1.0, 2.0, 0.5)
     assert state.calls == [("navigate", ("living_room_0/side_table_0", "top")), ("place", "pillow_0", (1.0, 2.0, 0.5))]
 
@@ -138,5 +143,5 @@ def test_stash_says_none_when_it_cannot_put_it_down(stash_skills, what):
         state.drive_ok = False
     else:
         state.place_ok = False
-    assert tidy.stash(run, "pillow_0", (7.7, 4.3)) is None
+    assert carry.stash(run, "pillow_0", (7.7, 4.3)) is None
     assert ("place" in [c[0] for c in state.calls]) == (what == "place")

@@ -1,0 +1,51 @@
+"""The settings shared by every task of an evaluation run, and their hash.
+
+Kept apart from :mod:`.task` and :mod:`.runner` so both can read them without importing each
+other. See docs/design.md, "Evaluation".
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass
+
+__all__ = ["EvalConfig", "config_hash"]
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """Settings shared by every task of a run (part of the config hash)."""
+
+    camera: int = 128
+    """Egocentric camera width and height (pixels)."""
+    max_steps_factor: float = 4.0
+    """Step limit: an episode stops as a failure after ``max_steps_factor * n_objects + 10`` high-level steps."""
+    max_searches_per_object: int = 0
+    """An unseen object is given up after this many failed searches for it (its row then fails);
+    0: only once every receptacle of the apartment has been searched for it. The step limit
+    still bounds the episode."""
+    max_failed_carries: int = 3
+    """A known object is given up (its row then fails) after this many pick-places of it failed
+    in a row, e.g. when a door in the way cannot be opened; 0: never (the step limit still ends
+    the episode, after the same step repeated until then)."""
+    miss_rate: float = 0.0
+    """rgbd perception: per-frame detection miss rate (stand-in for a learned detector)."""
+    confusion_rate: float = 0.0
+    """rgbd perception: per-frame label confusion rate."""
+    asset_tier: str = "primitive"
+    """'primitive' or 'real' (see ASSETS.md)."""
+    video_dir: str = ""
+    """When set, egocentric and top-down mp4s of each episode are written here."""
+    torch_threads: int = 1
+    """Torch intra-op threads per worker (one core per simulator process)."""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def config_hash(config: EvalConfig) -> str:
+    """Short stable hash of the settings that change results (not where videos go)."""
+    d = config.to_dict()
+    d.pop("video_dir", None)
+    return hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:10]

@@ -1,0 +1,79 @@
+"""One evaluation task end to end: generate or load the episode, build its env, run the method,
+turn the outcome into a CSV row (docs/design.md, Evaluation). Never raises for a failing episode."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import gymnasium as gym
+import torch
+
+from mopor_maniskill.benchmark.generator import generate_episode
+from mopor_maniskill.core.episode import EpisodeSpec
+from mopor_maniskill.core.metrics import eod, srn, ttl
+from mopor_maniskill.core.status import EpisodeFailure
+
+from .config import EvalConfig, config_hash
+from .records import EpisodeOutcome
+from .rows import EpisodeRow
+from .runner import EpisodeRunner, where
+from .video import FrameRecorder
+
+__all__ = ["episode_row", "make_env", "run_episode_task"]
+
+
+def make_env(spec: EpisodeSpec, config: EvalConfig, video: bool = False):
+    """The env the runner expects, for ``spec``; with ``video`` wrapped in a FrameRecorder."""
+    import mopor_maniskill.tasks  # noqa: F401  (the simulator: registers MoPOR-Rearrange-v1 on import)
+
+    kw = {"render_mode": "rgb_array", "human_render_camera_configs": {"width": 320, "height": 320}} if video else {}
+    env = gym.make("MoPOR-Rearrange-v1", episode=spec.to_dict(), obs_mode="rgb+depth+segmentation",
+                   control_mode="pd_base_pos", camera_width=config.camera, camera_height=config.camera,
+                   asset_tier=config.asset_tier, **kw)
+    return FrameRecorder(env) if video else env
+
+
+def run_episode_task(task) -> EpisodeRow:
+    """:func:`mopor_maniskill.eval.task.run_task`'s body (``task``: an
+    :class:`~mopor_maniskill.eval.task.EvalTask`): never raises for a failing episode."""
+    torch.set_num_threads(max(1, task.config.torch_threads))
+    t0 = time.perf_counter()
+    spec = None
+    out = EpisodeOutcome()
+    env = None
+    try:
+        if task.episode is not None:
+            spec = EpisodeSpec.from_dict(task.episode)
+        else:
+            spec = generate_episode(task.split, task.seed, task.index)
+        video = bool(task.config.video_dir)
+        env = make_env(spec, task.config, video)
+        env.reset()
+        out = EpisodeRunner(env, task.method, task.config, seed=task.seed * 1000 + task.index).run()
+        if video:
+            env.write(task.config.video_dir, f"{spec.episode_id}_{task.method}")
+    except Exception as exc:  # noqa: BLE001  (an env that fails to build or reset: a recorded failure too)
+        out.fail(EpisodeFailure.ENV_FAILED, f"{type(exc).__name__}: {exc} | {where(exc)}")
+        out.success = False
+    finally:
+        if env is not None:
+            env.close()
+    return episode_row(task, spec, out, time.perf_counter() - t0)
+
+
+def episode_row(task, spec: EpisodeSpec | None, out: EpisodeOutcome, wall_s: float) -> EpisodeRow:
+    """The ``episodes.csv`` row of an outcome of ``task`` on ``spec`` (None: generation failed)."""
+    tags = spec.tags if spec is not None else None
+    n = len(spec.objects) if spec is not None else 0
+    return EpisodeRow(
+        episode_id=spec.episode_id if spec is not None else "", split=task.split, method=task.method,
+        seed=int(task.seed), episode_index=int(task.index), n_objects=n,
+        n_visible=tags.n_visible if tags else 0, n_po=tags.n_po if tags else 0, n_fo=tags.n_fo if tags else 0,
+        n_swap_pairs=tags.n_swap_pairs if tags else 0, success=bool(out.success), n_steps=out.n_steps,
+        n_search_attempts=out.n_search_attempts, n_unseen_found=out.n_unseen_found,
+        srn=srn(out.success, n, out.n_steps), eod=eod(out.n_unseen_start, out.n_search_attempts),
+        ttl_m=ttl(out.success, out.traversal_m), traversal_m=out.traversal_m, oracle_ttl_m=math.nan,
+        exploration_m=out.exploration_m, perception_s=out.perception_s, planning_s=out.planning_s,
+        skills_s=out.skills_s, wall_s=float(wall_s), error=out.error,
+        config_hash=config_hash(task.config), git_sha=task.git_sha)
