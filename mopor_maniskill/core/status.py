@@ -62,6 +62,8 @@ class EpisodeFailure(str, Enum):
     """An exception inside the episode (the traceback's last frames are in the message)."""
     ENV_FAILED = "env_failed"
     """The episode could not be generated, loaded, or its env built and reset."""
+    WORKER_FAILED = "worker_failed"
+    """The worker running the task died, or the task function failed outside the episode."""
 
 
 class ProblemCode(str, Enum):

@@ -45,6 +45,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import fields
 from multiprocessing.connection import wait as mp_wait
 
+from mopor_maniskill.core.status import EpisodeFailure, tagged
+
 from .rows import EpisodeRow
 from .task import EvalTask, config_hash, run_task
 
@@ -74,10 +76,10 @@ def episode_id_of(task: EvalTask) -> str:
 
 def failed_row(task: EvalTask, reason: str) -> EpisodeRow:
     """A row for a task that produced none: what the task says is filled, counts are 0, metrics
-    NaN, ``success`` False and ``error`` = ``reason``."""
+    NaN, ``success`` False and ``error`` = ``reason`` headed by ``[worker_failed]``."""
     known = {"episode_id": episode_id_of(task), "split": task.split, "method": task.method,
              "seed": int(task.seed), "episode_index": int(task.index), "success": False,
-             "error": reason or "failed", "config_hash": config_hash(task.config),
+             "error": tagged(EpisodeFailure.WORKER_FAILED, reason or "failed"), "config_hash": config_hash(task.config),
              "git_sha": task.git_sha}
     values = {}
     for f in fields(EpisodeRow):

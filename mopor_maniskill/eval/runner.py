@@ -66,7 +66,7 @@ from .resolution import KnownCollisions
 from .searchers import make_searcher
 from .video import FrameRecorder
 
-__all__ = ["EPISODE_PLANNERS", "EpisodeRunner", "run_episode", "where", "with_missed_goals"]
+__all__ = ["EPISODE_PLANNERS", "EpisodeRunner", "where", "with_missed_goals"]
 
 _SHARED_PLANNERS: dict[str, object] = {}
 
@@ -257,22 +257,22 @@ class EpisodeRunner:
         k0 = len(self.ctx.trajectory)
         try:
             if isinstance(a, Search):
-                rec = self._search(index, a)
+                step = self._search(index, a)
             else:
-                rec = self._carry(index, a.object_id, a.target, decision.resolution)
+                step = self._carry(index, a.object_id, a.target, decision.resolution)
         except Exception:
             # the step counts (and a search counts as one) though it crashed; the run records the crash
             self.outcome.steps.append(StepRecord(index, "search" if isinstance(a, Search) else "pick-place",
                                                  a.object_id, a.receptacle_id if isinstance(a, Search) else a.target,
                                                  False, "crashed", 0.0))
             raise
-        rec = replace(rec, path=tuple((round(x, 3), round(y, 3)) for x, y, _ in self.ctx.trajectory[k0:]))
-        self.outcome.steps.append(rec)
-        if self.stall.note(rec, self.pose()):
+        step = replace(step, path=tuple((round(x, 3), round(y, 3)) for x, y, _ in self.ctx.trajectory[k0:]))
+        self.outcome.steps.append(step)
+        if self.stall.note(step, self.pose()):
             pose = self.pose()
             self.stuck = (f"base stuck at ({pose[0]:.2f}, {pose[1]:.2f}): {self.stall.stalls} steps in a row "
                           f"stopped short without moving it (touching {list(self.u.agent_contacts())})")
-        return rec
+        return step
 
     def _search(self, index: int, a: Search) -> StepRecord:
         before = {o.object_id for o in self.wm.unseen}
@@ -452,8 +452,3 @@ def where(exc: BaseException) -> str:
     """The last three frames of ``exc``'s traceback, innermost first (``file:line < ...``)."""
     tb = traceback.extract_tb(exc.__traceback__)
     return " < ".join(f"{f.filename.rsplit('/', 1)[-1]}:{f.lineno}" for f in tb[-3:][::-1])
-
-
-def run_episode(env, method: Method | str, config: EvalConfig | None = None, seed: int = 0) -> EpisodeOutcome:
-    """Run one method on the episode loaded in ``env``; see :class:`EpisodeRunner`."""
-    return EpisodeRunner(env, method, config, seed=seed).run()

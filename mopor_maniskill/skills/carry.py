@@ -128,9 +128,8 @@ def carry(run: SkillRun, oid: str, dst: tuple[str, str], target_fn, yaw: float) 
     Raises ``CarryFailed`` when the object is not put down at the target (what the carry opened at
     the destination is closed again first, the object still in hand). Returns ``""``, or the
     reason the destination could not be closed again after a successful place: the object is
-    at its target then, and the door is left open (seed 41 multi-10-fo episode 5: the fridge
-    door stopped at 0.74 of its close travel after each of the peach's places, and the carry
-    was repeated until the peach was given up, though it sat at its goal)."""
+    at its target then, and the door is left open: a door that will not shut again does not undo
+    a place that succeeded (tests/unit/skills/test_carry_close.py)."""
     ctx = run.ctx
     sought = (oid,)
     src = support_of(ctx.env, oid)
@@ -161,8 +160,7 @@ def carry(run: SkillRun, oid: str, dst: tuple[str, str], target_fn, yaw: float) 
             # the carry fails (e.g. the target is taken by an object that was behind the door):
             # shut what it opened, still holding the object, before the failure is reported. A
             # door left open stays open through later carries, which find it open and so never
-            # close it (seed 41 multi-10-fo episode 15: the base then wedged against the two
-            # open kitchen-cabinet doors and every search drive after it stopped short)
+            # close it, and open doors block the drives that come after
             rec = ctx.spec.receptacle(dst[0])
             if run.do_soft(navigate(ctx, dst[0], sought=sought, distance_m=open_stand_distance(rec, True))):
                 run.do_soft(close_receptacle(ctx, dst[0], joint=opened))
@@ -173,8 +171,7 @@ def carry(run: SkillRun, oid: str, dst: tuple[str, str], target_fn, yaw: float) 
             stand = open_stand_distance(ctx.spec.receptacle(dst[0]))
             run.do(navigate(ctx, dst[0], sought=sought, distance_m=stand))
             if not run.do_soft(close_receptacle(ctx, dst[0], joint=opened)):
-                # the base still stood in the swing (seed 41 multi-10-fo episode 5: the fridge door
-                # stopped at 0.74 of its travel): back off further, staying within reach, and retry
+                # the base still stood in the swing: back off further, staying within reach, and retry
                 run.do(navigate(ctx, dst[0], sought=sought, distance_m=min(stand + 0.4, REACH_M - 0.1)))
                 run.do(close_receptacle(ctx, dst[0], joint=opened))
         except CarryFailed as exc:
@@ -189,9 +186,8 @@ def stash(run: SkillRun, oid: str, near_xy) -> np.ndarray | None:
     still when the spot was taken, released off the spot when it did not settle there).
 
     Dropped where it was instead, it fell to the floor in front of the receptacle it could not be
-    put into, where the base stands to open that receptacle or to reach its neighbours (seed 41
-    multi-10-fo episode 15: a pillow on the floor in front of the wardrobe stopped every drive to
-    the nightstand, and the alarm clock going there was given up)."""
+    put into, where the base stands to open that receptacle or to reach its neighbours, and
+    blocked the drives there."""
     ctx = run.ctx
     fb = find_buffer(ctx, oid, near_xy)
     if fb is None:
@@ -215,9 +211,8 @@ def navigate_to_place(ctx: SkillContext, dst: tuple[str, str], target) -> SkillR
 
     While a door of it stands open the drive is planned on a map with the open doors drawn in,
     to the nearest stand in front (level with the target, beside the door or round it): a drive
-    into an open door pushes it shut before the place (seed 37 multi-10-fo episode 5: six
-    carries to a fridge opened from its hinge side failed so). Without such a stand, the usual
-    one is taken."""
+    into an open door pushes it shut before the place. Without such a stand, the usual one is
+    taken."""
     rec = ctx.spec.receptacle(dst[0])
     pose = motion.base_pose(ctx.env)
     here = (float(pose[0]), float(pose[1]))

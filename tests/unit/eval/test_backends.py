@@ -56,7 +56,7 @@ def test_failed_row_from_task():
     t = EvalTask("multi-10-po", 3, 12, "ours-gt", git_sha="abc")
     r = failed_row(t, "worker process killed by SIGSEGV")
     assert r.key == t.key and r.episode_id == "multi-10-po-s3-0012" and r.git_sha == "abc"
-    assert not r.success and r.error == "worker process killed by SIGSEGV"
+    assert not r.success and r.error == "[worker_failed] worker process killed by SIGSEGV"
     assert r.n_steps == 0 and r.srn != r.srn and r.wall_s != r.wall_s  # NaN
     assert failed_row(dataclasses.replace(t, episode={"episode_id": "x-1"}), "e").episode_id == "x-1"
 
