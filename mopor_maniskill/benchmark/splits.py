@@ -1,4 +1,7 @@
-"""Named benchmark splits (DESIGN.md section 4): what each episode of a split must contain."""
+"""Named benchmark splits: what each episode of a split must contain.
+
+See docs/design.md, "Benchmark splits".
+"""
 
 from __future__ import annotations
 

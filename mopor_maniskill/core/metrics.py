@@ -1,4 +1,6 @@
-"""The one definition of the episode metrics (DESIGN.md §6), used by the runner, tests and summaries.
+"""The one definition of the episode metrics, used by the runner, tests and summaries.
+
+See docs/design.md, "Metrics" for how the summaries aggregate them.
 
 Mirakhor et al. (AAAI 2024), "Evaluation Metrics":
 

@@ -6,9 +6,10 @@ receptacle's position), where its goal node is (goal, or a buffer for a swap), a
 The same type is produced by the simulator-free ``RearrangementMDP`` and, in the simulator,
 derived from a ``WorldModel``: a planner trained on the MDP runs unchanged in ManiSkill.
 
-Positions are planar ``(x, y)`` in metres (world frame, DESIGN.md). Distances come from a
-:class:`Metric`: Euclidean for random configurations, geodesic on an occupancy grid for real
-layouts. A metric answers point pairs and, for speed, whole blocks of pairs.
+Positions are planar ``(x, y)`` in metres (world frame, docs/design.md, "Frames and units").
+Distances come from a :class:`Metric`: Euclidean for random configurations, geodesic on an
+occupancy grid for real layouts. A metric answers point pairs and, for speed, whole blocks of
+pairs.
 """
 
 from __future__ import annotations
@@ -180,7 +181,7 @@ class ObjectState:
 
 @dataclass(frozen=True)
 class PlanningState:
-    """What a planner sees at one decision (DESIGN.md §2).
+    """What a planner sees at one decision (docs/design.md, "PlanningState and actions").
 
     ``receptacle_positions`` maps receptacle id -> ``(x, y)`` (where the agent stands to look
     into or open it); every candidate receptacle of an unseen object must be in it.

@@ -156,7 +156,7 @@ class ObjectBelief:
 
 @dataclass(frozen=True, eq=False)
 class WorldModel:
-    """The agent's belief at one moment (DESIGN.md §2).
+    """The agent's belief at one moment (docs/design.md, "WorldModel").
 
     ``goal_objects`` is ``O`` and ``receptacles`` is ``R`` (from goal-state exploration);
     ``objects`` holds one :class:`ObjectBelief` per goal object; ``occupancy`` is ``M2D`` (its

@@ -1,6 +1,6 @@
-"""Task planners for rearrangement (DESIGN.md §5): the planning MDP, the Directed State Graph,
-the DSG-CQL Q-network planner, the ``hp`` / ``nearest`` / ``random`` baselines and the
-``oracle``.
+"""Task planners for rearrangement (docs/design.md, "Task planners"): the planning MDP, the
+Directed State Graph, the DSG-CQL Q-network planner, the ``hp`` / ``nearest`` / ``random``
+baselines and the ``oracle``.
 
 - :mod:`.mdp` ``RearrangementMDP`` (+ ``from_episode``), :mod:`.generator` random configurations
 - :mod:`.dsg` the DSG (``build_dsg``, ``DSGArrays.to_data`` -> torch-geometric ``Data``)

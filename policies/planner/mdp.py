@@ -13,9 +13,10 @@ when the agent stands within ``view_radius_m`` of it in the same room (its unsee
 are discovered, and it leaves every candidate list); an enclosed receptacle ('fo' objects) only
 when it is searched.
 
-Collisions (DESIGN.md §5): object ``k`` *occupies the goal* of ``i`` when it sits within
-``block_radius_m`` of it. ``i`` is then **blocked** (static until ``k`` leaves) unless it is on a
-cycle of such relations (a **swap**), in which case it gets a **buffer** position from a
+Collisions (docs/design.md, "Collision resolution and buffers"): object ``k`` *occupies the
+goal* of ``i`` when it sits within ``block_radius_m`` of it. ``i`` is then **blocked** (static
+until ``k`` leaves) unless it is on a cycle of such relations (a **swap**), in which case it gets
+a **buffer** position from a
 :class:`BufferProvider` and may be moved there. Only relations between known objects are in the
 planner's state; placing an object onto a goal occupied by an object nobody has seen yet
 discovers the occupant and parks the carried object at its buffer.

@@ -1,4 +1,4 @@
-"""core.metrics: SRN, EOD, TTL and their edge cases (DESIGN.md §6)."""
+"""core.metrics: SRN, EOD, TTL and their edge cases (docs/design.md, "Metrics")."""
 
 import math
 
