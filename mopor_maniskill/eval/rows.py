@@ -1,4 +1,4 @@
-"""One evaluation result row: an (episode, method) pair, the columns of DESIGN.md §6.
+"""One evaluation result row: an (episode, method) pair (docs/design.md, "EpisodeRow and episodes.csv").
 
 The row is the unit every backend returns and the driver writes; ``key`` identifies it for
 ``--resume`` and shard merging before the episode is even generated (split, seed, index, method).
@@ -19,7 +19,7 @@ RowKey = tuple[str, int, int, str]
 class EpisodeRow:
     """Metrics of one method on one episode.
 
-    ``success`` is the env's verdict at the end (DESIGN.md §6 S). ``n_steps`` counts high-level
+    ``success`` is the env's verdict at the end (docs/design.md, Metrics). ``n_steps`` counts high-level
     actions (pick-places, buffer moves included, and search attempts). ``ttl_m`` is the metres
     the base travelled in the rearrangement phase of a successful episode (NaN otherwise);
     ``traversal_m`` the same metres whatever the outcome. ``oracle_ttl_m`` is the ``oracle``

@@ -21,7 +21,7 @@ text after the comma must start with a heading). The comma may end a line, the h
 next one (in a docstring, or after a ``#`` in a comment)."""
 
 OLD_DESIGN = re.compile(r"(?<![\w/])DESIGN\.md")
-PENDING_OLD_CITATIONS = {"mopor_maniskill/eval/__init__.py", "mopor_maniskill/eval/rows.py"}
+PENDING_OLD_CITATIONS: set[str] = set()
 """Files that still cite the absent top-level DESIGN.md, to be repointed at docs/design.md by the
 eval redesign: remove each from this set when it is done. No other file may cite it."""
 
