@@ -21,8 +21,11 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
+from mopor_maniskill.policies.collision import resolve_collisions
 
+from mopor_maniskill.core.collision import footprints_from_episode
 from mopor_maniskill.core.planning import Metric, PlanningStateError, Point, as_metric
+from mopor_maniskill.core.receptacle_grid import ReceptacleGrid
 
 from .mdp import BufferProvider, MDPRewards, RearrangementMDP, RingBuffer
 
@@ -90,11 +93,6 @@ def mdp_from_episode(spec, distance_fn: Metric | Callable[[Point, Point], float]
             raise PlanningStateError(f"episode {spec.episode_id}: buffers name unknown objects {unknown}")
         by_index = {index[oid]: (float(xy[0]), float(xy[1])) for oid, xy in buffers.items()}
     elif use_collision_resolver:
-        from mopor_maniskill.policies.collision import resolve_collisions
-
-        from mopor_maniskill.core.collision import footprints_from_episode
-        from mopor_maniskill.core.receptacle_grid import ReceptacleGrid
-
         res = resolve_collisions(footprints_from_episode(spec), ReceptacleGrid.from_episode(spec), seed=seed)
         for i, o in enumerate(objs):
             rg = res[o.id].resolved_goal

@@ -29,6 +29,7 @@ object that occupies another's goal (collision-resolution priority).
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Literal, Protocol
@@ -116,6 +117,9 @@ class RearrangementMDP:
     default it is when within ``done_tol_m`` of it in the plane, which cannot tell two shelves of
     one cabinet apart (pass it from the 3D episode then). After the start an object is done from
     its carry to the goal until it is moved again.
+
+    The MDP of a benchmark episode is :func:`.episode_mdp.mdp_from_episode` (which builds on
+    this module, not the other way round).
     """
 
     def __init__(
@@ -194,14 +198,6 @@ class RearrangementMDP:
         self.max_steps = max_steps if max_steps is not None else 3 * n + r + 10
         self.agent_start = (float(agent_start[0]), float(agent_start[1]))
         self.reset()
-
-    @classmethod
-    def from_episode(cls, spec, distance_fn=None, **options) -> RearrangementMDP:
-        """The planning problem of an :class:`~mopor_maniskill.core.episode.EpisodeSpec`; see
-        :func:`mopor_maniskill.policies.planner.episode_mdp.mdp_from_episode` for the options."""
-        from .episode_mdp import mdp_from_episode
-
-        return mdp_from_episode(spec, distance_fn, **options)
 
     # ------------------------------------------------------------------ episode state
     def reset(self) -> PlanningState:
@@ -409,8 +405,6 @@ class RearrangementMDP:
 
 def run_episode(mdp: RearrangementMDP, planner, seed: int | None = None) -> dict:
     """Roll ``planner`` through ``mdp`` from reset; returns the episode's metrics."""
-    import time
-
     state = mdp.reset()
     planner.reset(seed)
     think_s = 0.0

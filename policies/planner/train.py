@@ -1,13 +1,10 @@
 """``mopor planner train``: off-policy data from ε-greedy behaviour over random configurations,
 then masked per-graph CQL (Double DQN + Polyak target) on the DSG Q-network.
 
-Reads top to bottom: Args, data collection, the update loop, evaluation, checkpoint.
-
-Data collection is a pure function of (args, episode numbers): behaviour episode ``e`` draws
-everything from its own generator ``episode_rng(seed, e)``, so any split of the episodes into
-chunks, run anywhere, merges (:func:`merge_transitions`, in episode order) into the same data
-set. ``--backend ray`` runs the chunks on Ray workers (:mod:`.distributed`, imported only
-then); the learner always runs here.
+Reads top to bottom: data collection, the update loop, evaluation, checkpoint. The options are
+:class:`.train_args.TrainArgs`; the behaviour data come from :mod:`.data`, generated in this
+process or, with ``--backend ray``, on Ray workers (:mod:`.distributed`): the same data set for
+the same seed either way. The learner always runs here.
 """
 
 from __future__ import annotations
@@ -16,165 +13,37 @@ import copy
 import json
 import sys
 import time
-from collections.abc import Iterable, Sequence
-from dataclasses import asdict, dataclass, field
+from collections.abc import Callable
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 import torch
+import tyro
 
-from .baselines import HeuristicPlanner, NearestPlanner, RandomPlanner
-from .behaviour import EpsilonGreedy, WindowHeldKarp
-from .checkpoint import DEFAULT_CHECKPOINT, save_checkpoint
+from mopor_maniskill.ray_support import RayMissingError, import_ray
+
+from .baselines import NearestPlanner
+from .checkpoint import save_checkpoint
 from .cql import cql_loss, polyak_update
-from .dsg import LENGTH_SCALE_M, DSGArrays, build_dsg, collate
-from .generator import FULL, TRAIN, random_mdp
+from .data import Transitions, collect_local, episode_chunks, merge_transitions
+from .distributed import RAY_FEATURE, ray_collect
+from .dsg import collate
+from .generator import FULL, random_mdp
 from .gnn import DSGQNet, QNetConfig
 from .mdp import run_episode
 from .oracle import oracle_solution
 from .policy import DSGCQLPlanner
+from .train_args import TrainArgs
 
 
-@dataclass(frozen=True)
-class TrainArgs:
-    """Train the DSG-CQL Q-network."""
-
-    seed: int = 0
-    """seeds numpy and torch (data, initialisation, batches)."""
-    episodes: int = 1500
-    """random configurations to collect behaviour episodes from."""
-    min_objects: int = 5
-    """fewest objects in a training configuration."""
-    max_objects: int = 40
-    """most objects in a training configuration."""
-    behaviour_mix: tuple[float, float, float, float] = (0.6, 0.2, 0.1, 0.1)
-    """probabilities of the behaviour policies (window-hk, nearest, hp, random)."""
-    epsilon: tuple[float, float] = (0.05, 0.3)
-    """(min, max) of the per-episode ε of the ε-greedy behaviour."""
-    updates: int = 4000
-    """gradient updates."""
-    batch_size: int = 32
-    """transitions per update."""
-    lr: float = 1e-3
-    """Adam learning rate."""
-    alpha: float = 1.0
-    """weight of the conservative term."""
-    gamma: float = 1.0
-    """discount (1.0: the episode's total travel is what counts)."""
-    tau: float = 0.005
-    """Polyak rate of the target network."""
-    hidden: int = 48
-    """node embedding width."""
-    layers: int = 3
-    """message-passing rounds."""
-    heads: int = 1
-    """attention heads."""
-    eval_episodes: int = 20
-    """fully observed N=20 episodes for the final greedy-Q check."""
-    out: Path = DEFAULT_CHECKPOINT
-    """checkpoint path."""
-    log_every: int = 100
-    """updates between loss lines."""
-    max_minutes: float = 24.0
-    """stop updating after this much wall time (data collection included)."""
-    threads: int = 1
-    """torch CPU threads."""
-    backend: str = "local"
-    """where behaviour episodes are generated: 'local' (this process) or 'ray' (Ray workers;
-    needs pip install -e '.[ray]'). The data are identical for the same seed."""
-    workers: int = 2
-    """Ray workers (CPUs) for a local Ray runtime (ignored with --ray-address)."""
-    ray_address: str | None = None
-    """an existing Ray cluster ('auto', 'ray://host:10001'); default: start a local one."""
-    chunk_episodes: int = 50
-    """behaviour episodes per generation task."""
-
-
-@dataclass
-class Transitions:
-    """Stored off-policy data: states once each; transition ``t`` goes from ``state[t]`` by
-    source node ``action[t]`` with reward ``reward[t]`` to ``next_state[t]`` (-1: terminal)."""
-
-    states: list[DSGArrays] = field(default_factory=list)
-    state: list[int] = field(default_factory=list)
-    action: list[int] = field(default_factory=list)
-    reward: list[float] = field(default_factory=list)
-    next_state: list[int] = field(default_factory=list)
-    done: list[float] = field(default_factory=list)
-
-
-def episode_rng(seed: int, episode: int) -> np.random.Generator:
-    """The generator of behaviour episode ``episode`` of a run seeded ``seed``."""
-    return np.random.default_rng([int(seed), int(episode)])
-
-
-def collect_chunk(args: TrainArgs, episodes: Sequence[int]) -> Transitions:
-    """Behaviour transitions of the given episode numbers (pure: depends on nothing else)."""
-    data = Transitions()
-    experts = [WindowHeldKarp(), NearestPlanner(), HeuristicPlanner(), RandomPlanner()]
-    mix = np.array(args.behaviour_mix, dtype=np.float64)
-    for ep in episodes:
-        rng = episode_rng(args.seed, ep)
-        mdp = random_mdp(TRAIN, rng, int(rng.integers(args.min_objects, args.max_objects + 1)))
-        inner = experts[int(rng.choice(len(experts), p=mix / mix.sum()))]
-        policy = EpsilonGreedy(inner, float(rng.uniform(*args.epsilon)), rng)
-        policy.reset(int(rng.integers(1 << 30)))
-        state = mdp.reset()
-        g = build_dsg(state)
-        data.states.append(g)
-        done = False
-        while not done:
-            action = policy.act(state)
-            k = g.object_ids.index(action.object_id)
-            state, reward, done, _ = mdp.step(action)
-            g2 = build_dsg(state)
-            data.state.append(len(data.states) - 1)
-            data.action.append(k)
-            data.reward.append(reward / LENGTH_SCALE_M)
-            terminal = done and mdp.success
-            data.done.append(1.0 if terminal else 0.0)
-            if terminal:
-                data.next_state.append(-1)
-            else:
-                data.states.append(g2)
-                data.next_state.append(len(data.states) - 1)
-            g = g2
-    return data
-
-
-def merge_transitions(chunks: Iterable[Transitions]) -> Transitions:
-    """Concatenate chunks (in the order given), re-basing their state indices."""
-    out = Transitions()
-    for c in chunks:
-        base = len(out.states)
-        out.states.extend(c.states)
-        out.state.extend(i + base for i in c.state)
-        out.next_state.extend(i + base if i >= 0 else -1 for i in c.next_state)
-        out.action.extend(c.action)
-        out.reward.extend(c.reward)
-        out.done.extend(c.done)
-    return out
-
-
-def episode_chunks(episodes: int, size: int) -> list[range]:
-    size = max(1, int(size))
-    return [range(a, min(a + size, episodes)) for a in range(0, episodes, size)]
-
-
-def collect(args: TrainArgs, log=print) -> Transitions:
+def collect(args: TrainArgs, log: Callable[[str], None] = print) -> Transitions:
     """All ``args.episodes`` behaviour episodes, generated where ``args.backend`` says."""
     chunks = episode_chunks(args.episodes, args.chunk_episodes)
     if args.backend == "ray":
-        from .distributed import ray_collect  # Ray only when asked for (optional dependency)
-
         parts = ray_collect(args, chunks, log)
     elif args.backend == "local":
-        parts, n = [], 0
-        for c in chunks:
-            parts.append(collect_chunk(args, c))
-            n_prev, n = n, n + len(c)
-            if n // 100 > n_prev // 100 or n == args.episodes:
-                log(f"collect episodes={n} transitions={sum(len(p.action) for p in parts)}")
+        parts = collect_local(args, chunks, log)
     else:
         raise ValueError(f"unknown backend {args.backend!r}: 'local' or 'ray'")
     return merge_transitions(parts)
@@ -259,16 +128,12 @@ def train(args: TrainArgs) -> dict:
 
 
 def main(argv: list[str]) -> int:
-    import tyro
-
     args = tyro.cli(TrainArgs, args=argv, prog="mopor planner train")
     if args.backend == "ray":
         try:
-            import ray  # noqa: F401 - only to say how to install it before any work starts
-        except ImportError:
-            from .distributed import RAY_INSTALL_HINT
-
-            print(f"mopor planner train: {RAY_INSTALL_HINT}", file=sys.stderr)
+            import_ray(RAY_FEATURE)  # only to say how to install it before any work starts
+        except RayMissingError as exc:
+            print(f"mopor planner train: {exc}", file=sys.stderr)
             return 2
     meta = train(args)
     print(json.dumps({k: v for k, v in meta.items() if k != "train_args"}))

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 import torch
+from mopor_maniskill.policies.planner.episode_mdp import mdp_from_episode
 from mopor_maniskill.policies.planner.generator import FULL, PARTIAL, TRAIN, random_mdp
-from mopor_maniskill.policies.planner.mdp import RearrangementMDP, run_episode
+from mopor_maniskill.policies.planner.mdp import run_episode
 from mopor_maniskill.policies.planner.registry import (
     RegistryError,
     make_planner,
@@ -42,7 +43,7 @@ def test_planner_completes_random_instances(name, cfg):
 
 def test_planners_run_on_an_episode_spec_with_geodesics():
     spec = default_episode(seed=1)
-    mdp = RearrangementMDP.from_episode(spec, GeodesicDistance(M2D.from_episode(spec)))
+    mdp = mdp_from_episode(spec, GeodesicDistance(M2D.from_episode(spec)))
     assert mdp.n == len(spec.objects)
     for name in ("dsg-cql", "hp", "nearest"):
         r = run_episode(mdp, make_planner(name))

@@ -6,15 +6,16 @@ import sys
 
 import numpy as np
 import pytest
-from mopor_maniskill.policies.planner.train import (
-    TrainArgs,
+from mopor_maniskill.policies.planner.data import (
     Transitions,
-    collect,
     collect_chunk,
     episode_chunks,
     merge_transitions,
-    train,
 )
+from mopor_maniskill.policies.planner.train import collect, train
+from mopor_maniskill.policies.planner.train_args import TrainArgs
+
+from mopor_maniskill.cli import main as mopor
 
 SMALL = TrainArgs(seed=3, episodes=6, min_objects=4, max_objects=7, chunk_episodes=6)
 
@@ -77,8 +78,6 @@ def test_tiny_training_run(tmp_path):
 
 
 def test_cli_without_ray_says_how_to_install(monkeypatch, tmp_path, capsys):
-    from mopor_maniskill.cli import main as mopor
-
     monkeypatch.setitem(sys.modules, "ray", None)
     rc = mopor(["planner", "train", "--backend", "ray", "--episodes", "2", "--out", str(tmp_path / "q.pt")])
     assert rc == 2 and "pip install -e '.[ray]'" in capsys.readouterr().err
