@@ -33,6 +33,7 @@ Needs the [ray] extra (``pip install -e '.[ray]'``).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
 import json
 import os
@@ -43,15 +44,16 @@ import tempfile
 import time
 from pathlib import Path
 
+from mopor_maniskill.eval.backends import failed_row, run_tasks
+from mopor_maniskill.eval.driver import EvalRun, run_eval
+from mopor_maniskill.eval.task import EvalConfig, EvalTask, run_task
+from mopor_maniskill.ray_support import RayMissingError, import_ray
+
 MiB = 1024.0  # ru_maxrss is in KiB on Linux
 
 
 def _trivial_row(task):
     """The cheapest real task function: one EpisodeRow built from the task, no simulator."""
-    import dataclasses
-
-    from mopor_maniskill.eval.backends import failed_row
-
     return dataclasses.replace(failed_row(task, ""), success=True, error="")
 
 
@@ -78,21 +80,16 @@ def _peaks(rss_dir: Path) -> list[float]:
 
 
 def _tasks(n: int, split: str, seed: int, method: str):
-    from mopor_maniskill.eval.task import EvalConfig, EvalTask
-
     return [EvalTask(split, seed, i, method, EvalConfig()) for i in range(n)]
 
 
-def _ray_init(ray, workers: int, env_vars: dict | None = None) -> float:
+def _ray_init(ray, workers: int) -> float:
     t = time.perf_counter()
-    kw = {"runtime_env": {"env_vars": env_vars}} if env_vars else {}
-    ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, **kw)
+    ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
     return time.perf_counter() - t
 
 
 def _time_run_tasks(tasks, **kw) -> float:
-    from mopor_maniskill.eval.backends import run_tasks
-
     rows = []
     t = time.perf_counter()
     run_tasks(tasks, on_row=rows.append, progress=False, **kw)
@@ -111,9 +108,8 @@ def measure_overhead(ray, n: int, worker_counts, local: bool, tmp: Path) -> dict
         _trivial_row(task)
     direct_ms = (time.perf_counter() - t) / n * 1e3
     res = {"tasks": n, "direct_ms_per_task": direct_ms, "ray": {}, "local": {}}
-    no_sim = {"MOPOR_NO_SIM": "1"}  # a trivial task needs no simulator import in the worker
     for w in worker_counts:
-        init_s = _ray_init(ray, w, no_sim)
+        init_s = _ray_init(ray, w)
         try:
             first_s = _time_run_tasks(tasks[: 2 * w], backend="ray", workers=w, fn=_slow_trivial_row)  # warm-up
             run_s = _time_run_tasks(tasks, backend="ray", workers=w, fn=_trivial_row)
@@ -129,26 +125,15 @@ def measure_overhead(ray, n: int, worker_counts, local: bool, tmp: Path) -> dict
                          "overhead_ms_per_task": ms - direct_ms, "tasks_per_s": n / run_s,
                          "worker_peak_rss_mib": max(peaks) if peaks else float("nan")}
     if local:
-        old = os.environ.get("MOPOR_NO_SIM")
-        os.environ["MOPOR_NO_SIM"] = "1"
-        try:
-            for w in worker_counts:
-                run_s = _time_run_tasks(tasks, backend="local", workers=w, fn=_trivial_row)
-                res["local"][w] = {"ms_per_task": run_s / n * 1e3, "tasks_per_s": n / run_s,
-                                   "note": "includes starting the worker processes"}
-        finally:
-            if old is None:
-                os.environ.pop("MOPOR_NO_SIM", None)
-            else:
-                os.environ["MOPOR_NO_SIM"] = old
+        for w in worker_counts:
+            run_s = _time_run_tasks(tasks, backend="local", workers=w, fn=_trivial_row)
+            res["local"][w] = {"ms_per_task": run_s / n * 1e3, "tasks_per_s": n / run_s,
+                               "note": "includes starting the worker processes"}
     return res
 
 
 def measure_episodes(ray, args, tmp: Path) -> dict:
     """Episodes per minute of ``run_eval(backend="ray")`` on real episodes, per worker count."""
-    from mopor_maniskill.eval.driver import EvalRun, run_eval
-    from mopor_maniskill.eval.task import EvalConfig, run_task
-
     res = {}
     for w in args.workers:
         out = tmp / f"episodes-ray-w{w}"
@@ -202,9 +187,9 @@ def main(argv=None) -> int:
     if a.episodes < 1 or a.overhead_tasks < 1 or min(a.workers) < 1:
         ap.error("--episodes, --overhead-tasks and --workers must be >= 1")
     try:
-        import ray
-    except ImportError:
-        print("this benchmark needs Ray: pip install -e '.[ray]'", file=sys.stderr)
+        ray = import_ray("this benchmark")
+    except RayMissingError as exc:
+        print(exc, file=sys.stderr)
         return 2
     if ray.is_initialized():
         ray.shutdown()

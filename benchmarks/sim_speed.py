@@ -13,10 +13,10 @@ import argparse
 import time
 
 import gymnasium as gym
+import mopor_maniskill.tasks  # noqa: F401  (registers the env)
 import numpy as np
 import torch
 
-import mopor_maniskill  # noqa: F401
 from mopor_maniskill.core.default_episode import default_episode
 
 

@@ -1,8 +1,8 @@
 """The ``mopor`` command: one explicit table of subcommands, each a module with ``main(argv)``.
 
-Subcommand modules are imported only when chosen, so ``mopor uodm ...`` never loads the
-simulator and ``mopor demo`` never loads the text encoder. Each module parses its own
-arguments with tyro.
+Subcommand modules are imported only when chosen, so a command pays only for its own imports:
+the simulator-free ones (``mopor uodm``, ``mopor planner``) never load SAPIEN or ManiSkill
+(``tests/unit/test_layering.py`` checks it). Each module parses its own arguments with tyro.
 """
 
 from __future__ import annotations

@@ -17,7 +17,18 @@ import time
 from collections import Counter
 from dataclasses import dataclass
 
+import gymnasium as gym
+import numpy as np
+import torch
 import tyro
+
+import mopor_maniskill.tasks  # noqa: F401  (registers the env)
+from mopor_maniskill.benchmark.generator import generate_episode
+from mopor_maniskill.core.default_episode import default_episode
+from mopor_maniskill.perception import PerceptionConfig, compare_entries
+from mopor_maniskill.skills.explore import explore
+from mopor_maniskill.skills.primitives import Perceiver, SkillContext
+from mopor_maniskill.skills.tidy import scripted_tidy
 
 USAGE = ("usage: mopor skills check [--split S] [--episodes N] [--seed S] ...\n"
          "       mopor skills perception [--split S] [--episodes N] [--seed S] [--miss-rate P] ...\n"
@@ -43,16 +54,7 @@ class CheckArgs:
 
 
 def check(args: CheckArgs) -> int:
-    import gymnasium as gym
-    import torch
-
     torch.set_num_threads(1)
-    import mopor_maniskill  # noqa: F401  (registers the env)
-    from mopor_maniskill.benchmark.generator import generate_episode
-    from mopor_maniskill.core.default_episode import default_episode
-    from mopor_maniskill.skills.primitives import SkillContext
-    from mopor_maniskill.skills.tidy import scripted_tidy
-
     env = None
     calls, ok = Counter(), Counter()
     n_success, seconds, n_run, n_fallback, n_skipped = 0, [], 0, 0, 0
@@ -132,18 +134,7 @@ class PerceptionArgs:
 
 
 def perception(args: PerceptionArgs) -> int:
-    import gymnasium as gym
-    import numpy as np
-    import torch
-
     torch.set_num_threads(1)
-    import mopor_maniskill  # noqa: F401  (registers the env)
-    from mopor_maniskill.benchmark.generator import generate_episode
-    from mopor_maniskill.core.default_episode import default_episode
-    from mopor_maniskill.perception import PerceptionConfig, compare_entries
-    from mopor_maniskill.skills.explore import explore
-    from mopor_maniskill.skills.primitives import Perceiver, SkillContext
-
     env = None
     rows = {"rgbd": [], "rgbd_noisy": []}
     gt_recall = []

@@ -1,13 +1,19 @@
 """Generated benchmark episodes in the simulator: the visibility labels agree with rendering,
 and objects rest where the generator put them."""
 
-import gymnasium as gym
-import pytest
+import math
 
-import mopor_maniskill  # noqa: F401
+import gymnasium as gym
+import mopor_maniskill.tasks  # noqa: F401  (registers the env)
+import numpy as np
+import pytest
+import torch
+
 from mopor_maniskill.benchmark.generator import generate_episode
 from mopor_maniskill.benchmark.splits import get_split
 from mopor_maniskill.benchmark.validate import check_physics
+from mopor_maniskill.core.visibility import OPEN_LOOK_DISTANCES_M
+from mopor_maniskill.skills.scene import open_stand_distance
 
 pytestmark = pytest.mark.sim
 SAMPLE = [("multi-10-po", 0), ("multi-10-po", 1), ("multi-10-fo", 0), ("multi-20-po", 0), ("single-room-10", 0)]
@@ -54,14 +60,6 @@ def test_generated_objects_rest_in_both_phases(envs):
 def test_objects_behind_doors_render_when_the_receptacle_is_open(envs, split, seed, index):
     """Before mopor-gen/4 these episodes hid a lemon / a plum at the back of a low fridge shelf,
     1-4 px from every stand point even with the door open, so no method could ever know of it."""
-    import math
-
-    import numpy as np
-    import torch
-
-    from mopor_maniskill.core.visibility import OPEN_LOOK_DISTANCES_M
-    from mopor_maniskill.skills.scene import open_stand_distance
-
     spec = generate_episode(split, seed, index)
     env = _env(envs, 128, spec)
     u = env.unwrapped

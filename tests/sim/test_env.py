@@ -4,11 +4,13 @@ import json
 import math
 
 import gymnasium as gym
+import mopor_maniskill.tasks  # noqa: F401  (registers the env)
 import numpy as np
 import pytest
 import torch
+from mani_skill.utils.wrappers import RecordEpisode
 
-import mopor_maniskill  # noqa: F401  (registers the env)
+from mopor_maniskill.core.agent_model import AGENT_RADIUS_M
 from mopor_maniskill.core.default_episode import default_episode
 from mopor_maniskill.core.episode import EpisodeSpecError
 
@@ -236,8 +238,6 @@ def test_bad_episode_json_names_file_and_field(tmp_path, spec):
 
 
 def test_record_episode_writes_mp4(tmp_path, spec):
-    from mani_skill.utils.wrappers import RecordEpisode
-
     e = gym.make(ENV_ID, episode=spec.to_dict(), obs_mode="state_dict", render_mode="rgb_array")
     e = RecordEpisode(e, output_dir=str(tmp_path), save_trajectory=False, save_video=True, video_fps=10,
                       max_steps_per_video=8)
@@ -270,8 +270,6 @@ def test_unknown_asset_tier_is_refused(spec):
 
 
 def test_agent_contacts_name_the_receptacle_the_base_presses_against(env, spec):
-    from mopor_maniskill.core.agent_model import AGENT_RADIUS_M
-
     env.reset()
     rec = next(r for r in spec.receptacles if not r.articulated)
     assert rec.id not in env.unwrapped.agent_contacts()

@@ -4,11 +4,11 @@ and the current view gives O^V, O^~V and M^R."""
 from __future__ import annotations
 
 import gymnasium as gym
+import mopor_maniskill.tasks  # noqa: F401  (registers the env)
 import numpy as np
 import pytest
 import torch
 
-import mopor_maniskill  # noqa: F401  (registers the env)
 from mopor_maniskill.core.boxes import Box3D
 from mopor_maniskill.core.default_episode import default_episode
 from mopor_maniskill.core.world_model import ObjectEntry, WorldModel

@@ -24,13 +24,11 @@ if _HERE not in sys.path:
 
 @pytest.fixture(autouse=True)
 def _worker_env(monkeypatch):
-    """Worker processes inherit this: ``import mopor_maniskill`` then skips the simulator (fast)
-    and ``import mopor_eval_fakes`` works."""
+    """Worker processes inherit this: ``import mopor_eval_fakes`` works there."""
     _set_worker_env(monkeypatch)
 
 
 def _set_worker_env(mp: pytest.MonkeyPatch) -> None:
-    mp.setenv("MOPOR_NO_SIM", "1")
     mp.setenv("PYTHONPATH", os.pathsep.join(p for p in (_HERE, os.environ.get("PYTHONPATH")) if p))
 
 
