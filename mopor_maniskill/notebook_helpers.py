@@ -11,15 +11,14 @@ matplotlib figure / axes. The top-down drawings themselves live in :mod:`mopor_m
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
+import pandas as pd
 
 from . import viz
 from .core.episode import EpisodeSpec
-
-if TYPE_CHECKING:
-    import pandas as pd
+from .core.planning import QValuePlanner
+from .policies.planner.dsg import LENGTH_SCALE_M, build_dsg
 
 plt = viz.plt
 
@@ -89,8 +88,6 @@ def visible_ids(env, obs, kind: str = "object", min_pixels: int = 1, camera: str
 
 def segment_frame(env, obs, camera: str = "head_camera"):
     """One row per identity in the egocentric view: kind, id, category, room, pixels."""
-    import pandas as pd
-
     seg = camera_images(obs, camera)["segmentation"]
     table = env.unwrapped.segment_table
     ids, counts = np.unique(seg, return_counts=True)
@@ -138,8 +135,6 @@ def draw_goal_and_current(spec: EpisodeSpec):
 # ------------------------------------------------------------------------ planning decisions
 def state_frame(state) -> pd.DataFrame:
     """One row per object of a :class:`~mopor_maniskill.core.planning.PlanningState`."""
-    import pandas as pd
-
     rows = [{"object": o.object_id, "label": o.label, "unseen": o.unseen, "blocked": o.blocked, "buffer": o.buffer,
                  "done": o.done, "source": tuple(round(v, 2) for v in o.source_position),
                  "goal": tuple(round(v, 2) for v in o.goal_position),
@@ -151,8 +146,6 @@ def state_frame(state) -> pd.DataFrame:
 def candidates_frame(decision, top: int = 5) -> pd.DataFrame:
     """UODM's ranked guesses: for every unseen object, its ``top`` candidate receptacles with
     their scores (``decision.candidates``)."""
-    import pandas as pd
-
     labels = {o.object_id: o.label for o in decision.state.objects}
     rows = []
     for oid, ranked in decision.candidates.items():
@@ -166,8 +159,6 @@ def candidates_frame(decision, top: int = 5) -> pd.DataFrame:
 def resolution_frame(resolution) -> pd.DataFrame:
     """Collision resolution, one row per object: case (none / blocked / swap ...), who blocks
     whom, where it goes next (goal, CEM buffer, or held), the buffer's objective."""
-    import pandas as pd
-
     cols = ["object", "case", "misplaced", "blocked_by", "blocks", "next", "position", "buffer_for",
             "buffer_objective"]
     if resolution is None:
@@ -213,17 +204,12 @@ def draw_resolution(spec: EpisodeSpec, resolution, ax=None, title: str | None = 
 def q_values(runner, state) -> dict[str, float]:
     """The planner's Q value of every valid action (DSG-CQL; empty for planners without one)."""
     planner = runner._planner_for_episode()
-    fn = getattr(planner, "q_values", None)
-    return dict(fn(state)) if fn is not None else {}
+    return dict(planner.q_values(state)) if isinstance(planner, QValuePlanner) else {}
 
 
 def dsg_frame(state) -> pd.DataFrame:
     """The DSG's source nodes: object, flags and the two distances a pick-place costs
     (agent -> source, source -> goal, metres), plus whether it is a valid action now."""
-    import pandas as pd
-
-    from .policies.planner.dsg import LENGTH_SCALE_M, build_dsg
-
     g = build_dsg(state)
     flags = g.x[1: g.n + 1, 5:10]
     rows = [{"object": oid, "unseen": bool(f[0]), "blocked": bool(f[1]), "buffer": bool(f[2]), "occupies_goal": bool(f[4]),
@@ -242,8 +228,6 @@ def draw_dsg(state, ax=None, chosen: str | None = None, q: dict[str, float] | No
     every other source (faint). ``chosen``: the object the planner picked (highlighted);
     ``q``: Q values printed next to the source nodes. With ``spec`` the apartment is drawn below.
     """
-    from .policies.planner.dsg import LENGTH_SCALE_M, build_dsg
-
     g = build_dsg(state)
     objs = {o.object_id: o for o in state.objects}
     if spec is not None:
@@ -287,8 +271,6 @@ def draw_dsg(state, ax=None, chosen: str | None = None, q: dict[str, float] | No
 # ------------------------------------------------------------------------ executed steps
 def steps_frame(steps: Iterable) -> pd.DataFrame:
     """One row per executed :class:`~mopor_maniskill.eval.runner.StepRecord`."""
-    import pandas as pd
-
     rows = [{"step": s.index + 1, "kind": s.kind, "object": s.object_id, "target": s.target, "success": s.success,
                  "metres": round(s.traversal_m, 2), "found": ", ".join(s.found), "searched_empty": ", ".join(s.searched_empty),
                  "reason": s.reason}

@@ -14,6 +14,8 @@ import re
 import subprocess
 import sys
 
+import numpy as np
+
 MIN_MESA = (24, 3)
 
 
@@ -46,8 +48,7 @@ def diagnose() -> list[str]:
 
 def render_check() -> tuple[int, int]:
     """Render one frame of a tiny scene; returns the image (height, width)."""
-    import numpy as np
-    import sapien
+    import sapien  # here, not at the top: a SAPIEN that fails to import is one of the failures reported
 
     scene = sapien.Scene()
     scene.set_ambient_light([0.5, 0.5, 0.5])

@@ -18,6 +18,7 @@ import numpy as np
 if "MPLBACKEND" not in os.environ and "ipykernel" not in sys.modules:
     matplotlib.use("Agg")  # headless by default; a Jupyter kernel keeps its inline backend
 import matplotlib.pyplot as plt
+from matplotlib.lines import Line2D
 from matplotlib.patches import Polygon, Rectangle
 
 from .core.episode import EpisodeSpec
@@ -108,8 +109,6 @@ def draw_steps(spec: EpisodeSpec, steps: Sequence, ax=None, title: str | None = 
     search), each step numbered where it ends; objects' start (red) and goal (green star) as in
     :func:`draw_topdown` ``phase="both"``. ``steps``: objects with ``.path`` (xy waypoints) and
     ``.kind`` (e.g. :class:`~mopor_maniskill.eval.runner.StepRecord`)."""
-    from matplotlib.lines import Line2D
-
     ax = draw_topdown(spec, ax=ax, phase="both", label_receptacles=False,
                       title=title or f"{spec.episode_id}: the agent's path ({len(steps)} steps)")
     for k, st in enumerate(steps):

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import tyro
 
+from mopor_maniskill.benchmark.validate import validate_paths
+
 
 @dataclass(frozen=True)
 class ValidateArgs:
@@ -28,8 +30,6 @@ def main(argv: list[str]) -> int:
     if not paths:
         print("mopor validate: give one or more episode files or folders", file=sys.stderr)
         return 2
-    from mopor_maniskill.benchmark.validate import validate_paths
-
     problems = validate_paths(paths, physics=a.physics)
     for p in problems:
         print(p)

@@ -14,7 +14,7 @@ layouts. A metric answers point pairs and, for speed, whole blocks of pairs.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Literal, Protocol, runtime_checkable
 
@@ -34,6 +34,7 @@ __all__ = [
     "PlanningState",
     "PlanningStateError",
     "Point",
+    "QValuePlanner",
     "Search",
     "as_metric",
     "points_array",
@@ -267,6 +268,14 @@ class Planner(Protocol):
     def reset(self, seed: int | None = None) -> None: ...
 
     def act(self, state: PlanningState) -> Action: ...
+
+
+@runtime_checkable
+class QValuePlanner(Planner, Protocol):
+    """A :class:`Planner` that also scores its choices (e.g. DSG-CQL's Q-network): ``q_values``
+    maps the object id of every valid action to its value, higher is better."""
+
+    def q_values(self, state: PlanningState) -> Mapping[str, float]: ...
 
 
 def points_array(points: Sequence[Point]) -> np.ndarray:

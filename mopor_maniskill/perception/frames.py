@@ -9,18 +9,31 @@ segmentation ids. Nothing here imports the simulator.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["CameraFrame", "FrameError", "backproject", "pixel_rays"]
+__all__ = ["CameraFrame", "FrameError", "TensorLike", "backproject", "pixel_rays"]
 
 
 class FrameError(ValueError):
     """Arrays that do not form a camera frame; the message names the array and its shape."""
 
 
+@runtime_checkable
+class TensorLike(Protocol):
+    """What this module needs of a torch tensor (the env's observations), so that it need not
+    import torch: detached and moved to the CPU it gives a numpy array."""
+
+    def detach(self) -> TensorLike: ...
+
+    def cpu(self) -> TensorLike: ...
+
+    def numpy(self) -> np.ndarray: ...
+
+
 def _np(x) -> np.ndarray:
-    if hasattr(x, "detach"):  # torch tensor, without importing torch here
+    if isinstance(x, TensorLike):
         x = x.detach().cpu().numpy()
     return np.asarray(x)
 

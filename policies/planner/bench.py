@@ -18,6 +18,8 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
+import torch
+import tyro
 
 from .generator import FULL, PARTIAL, random_mdp
 from .mdp import run_episode
@@ -114,9 +116,6 @@ def write_csv(rows: list[dict], path: Path) -> Path:
 
 
 def main(argv: list[str]) -> int:
-    import torch
-    import tyro
-
     torch.set_num_threads(1)
     args = tyro.cli(BenchArgs, args=argv, prog="mopor planner bench")
     rows = bench(args, log=lambda s: print(s, flush=True))

@@ -19,6 +19,7 @@ from functools import lru_cache
 
 import numpy as np
 import torch
+from torch_geometric.data import Data
 
 from mopor_maniskill.core.planning import PlanningState, points_array
 
@@ -58,8 +59,6 @@ class DSGArrays:
         """A ``torch_geometric.data.Data`` with ``x``, ``edge_index``, ``edge_attr`` (distance /
         scale), ``edge_type``, ``valid`` (per node; only source nodes can be true) and
         ``object_ids``."""
-        from torch_geometric.data import Data
-
         ei, et = _edge_template(self.n)
         return Data(x=torch.from_numpy(self.x), edge_index=torch.from_numpy(ei),
                     edge_attr=torch.from_numpy(_edge_distances(self))[:, None],

@@ -18,6 +18,7 @@ import time
 from dataclasses import dataclass, replace
 
 import numpy as np
+from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 from scipy.optimize import linear_sum_assignment
 
 from mopor_maniskill.core.planning import PickPlace, PlanningState, PlanningStateError
@@ -148,8 +149,6 @@ def held_karp(problem: ChainProblem) -> tuple[float, list[int]]:
 
 def ortools_atsp(problem: ChainProblem, time_limit_s: float = 2.0, scale: float = 1000.0) -> tuple[float, list[int]]:
     """OR-Tools routing on the open-path ATSP (guided local search), with precedences."""
-    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
-
     n = problem.n
     if n == 0:
         return 0.0, []

@@ -10,6 +10,11 @@ from collections.abc import Callable
 
 from mopor_maniskill.core.planning import Planner
 
+from .baselines import HeuristicPlanner, NearestPlanner, RandomPlanner
+from .lookahead import QBeamPlanner
+from .oracle import OraclePlanner
+from .policy import DSGCQLPlanner
+
 PlannerFactory = Callable[..., Planner]
 _REGISTRY: dict[str, PlannerFactory] = {}
 
@@ -38,32 +43,28 @@ def planner_names() -> list[str]:
 
 
 def _dsg_cql(checkpoint=None, **_):
-    from .policy import DSGCQLPlanner
     return DSGCQLPlanner(checkpoint=checkpoint)
 
 
 def _dsg_cql_lookahead(checkpoint=None, **_):
-    from .lookahead import QBeamPlanner
     return QBeamPlanner(checkpoint=checkpoint)
 
 
 def _oracle(mdp=None, route_cost=None, **_):
-    from .oracle import OraclePlanner
     if mdp is None:
         raise RegistryError("planner 'oracle' is privileged: pass mdp=<RearrangementMDP>")
     return OraclePlanner(mdp, route_cost=route_cost)
 
 
-def _simple(cls_name: str) -> PlannerFactory:
+def _simple(cls: Callable[[], Planner]) -> PlannerFactory:
     def factory(**_):
-        from . import baselines
-        return getattr(baselines, cls_name)()
+        return cls()
     return factory
 
 
 register("dsg-cql", _dsg_cql)
 register("dsg-cql-beam", _dsg_cql_lookahead)
-register("hp", _simple("HeuristicPlanner"))
-register("nearest", _simple("NearestPlanner"))
-register("random", _simple("RandomPlanner"))
+register("hp", _simple(HeuristicPlanner))
+register("nearest", _simple(NearestPlanner))
+register("random", _simple(RandomPlanner))
 register("oracle", _oracle)

@@ -12,10 +12,14 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import tyro
 
-from .model import UODMConfig
-from .train import TrainConfig
+from .data import UODMDataError, read_amt, read_pairs, split_rows
+from .encoder import EncoderError, TextEncoder
+from .evaluate import evaluate_all, format_table, ranking_metrics, train_prior_scores
+from .model import UODM, UODMCheckpointError, UODMConfig
+from .train import TrainConfig, cross_validate, train_uodm
 
 USAGE = """usage: mopor uodm <subcommand> [options]
 
@@ -80,12 +84,6 @@ class EvalArgs:
 
 
 def _train(args: TrainArgs) -> int:
-    import numpy as np
-
-    from .data import read_amt
-    from .encoder import TextEncoder
-    from .train import cross_validate, train_uodm
-
     model_cfg, cfg = args.model, args.train
     encoder = TextEncoder(model_cfg.encoder, cache_dir=None)
     rows = read_amt(args.data)
@@ -108,14 +106,10 @@ def _train(args: TrainArgs) -> int:
 
 
 def _load(weights: Path | None, encoder: str | None, no_disk_cache: bool):
-    from .model import UODM
-
     return UODM.load(weights, encoder=encoder, cache_dir=None if no_disk_cache else "default")
 
 
 def _score(args: ScoreArgs) -> int:
-    from .data import read_pairs
-
     header, pairs, raw = read_pairs(args.pairs)
     model = _load(args.weights, args.encoder, args.no_disk_cache)
     res = model.predict_pairs(
@@ -136,9 +130,6 @@ def _score(args: ScoreArgs) -> int:
 
 
 def _eval(args: EvalArgs) -> int:
-    from .data import read_amt, split_rows
-    from .evaluate import evaluate_all, format_table, ranking_metrics, train_prior_scores
-
     rows = read_amt(args.data)
     chosen = split_rows(rows, args.split, args.data)
     model = _load(args.weights, None, args.no_disk_cache)
@@ -176,10 +167,6 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     args_type, fn = SUBCOMMANDS[name]
     args = tyro.cli(args_type, args=rest, prog=f"mopor uodm {name}")
-    from .data import UODMDataError
-    from .encoder import EncoderError
-    from .model import UODMCheckpointError
-
     try:
         return fn(args)
     except (UODMDataError, UODMCheckpointError, EncoderError) as e:

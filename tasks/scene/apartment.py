@@ -15,6 +15,7 @@ import numpy as np
 import sapien
 import torch
 from mani_skill.utils.structs.pose import Pose
+from mopor_maniskill.tasks.assets.real import SURFACE_FIT_CATEGORIES, RealAssetLibrary
 
 from mopor_maniskill.core.episode import EpisodeSpec, ReceptacleSpec
 from mopor_maniskill.core.furniture import BoxPart, FurnitureModel, build_furniture
@@ -90,7 +91,6 @@ class ApartmentSceneBuilder:
         self.floors: list = []
         self._real = None
         if asset_tier == "real":
-            from mopor_maniskill.tasks.assets.real import RealAssetLibrary
             self._real = RealAssetLibrary()  # raises MissingRealAssetsError with instructions
         elif asset_tier != "primitive":
             raise ValueError(f"unknown asset_tier {asset_tier!r}; use 'primitive' or 'real'")
@@ -190,8 +190,6 @@ class ApartmentSceneBuilder:
     def _real_furniture_visual(self, rec: ReceptacleSpec) -> str | None:
         if self._real is None:
             return None
-        from mopor_maniskill.tasks.assets.real import SURFACE_FIT_CATEGORIES
-
         fit = "surface" if rec.category in SURFACE_FIT_CATEGORIES else "box"
         vis = self._real.furniture_visual(rec.category, rec.size, fit=fit)
         return None if vis is None else vis.path

@@ -24,6 +24,7 @@ from mopor_maniskill.perception import (
     aabb_iou,
     backproject,
     box_from_points,
+    clean_points,
     compare_entries,
     current_state,
     detect,
@@ -188,7 +189,6 @@ def test_outliers_do_not_inflate_the_box():
     rng = np.random.default_rng(0)
     pts = rng.uniform([-0.05, -0.05, 0.0], [0.05, 0.05, 0.1], size=(400, 3))
     noisy = np.concatenate([pts, [[0.8, 0.0, 0.05], [0.0, -0.9, 0.4]]])
-    from mopor_maniskill.perception import clean_points
     box = box_from_points(clean_points(noisy, PerceptionConfig(mode="rgbd")))
     assert max(box.size) < 0.12
 

@@ -5,9 +5,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from mopor_maniskill.policies.planner.generator import FULL, PARTIAL, random_mdp
-from mopor_maniskill.policies.planner.mdp import run_episode
+from mopor_maniskill.policies.planner.mdp import RearrangementMDP, run_episode
 from mopor_maniskill.policies.planner.oracle import (
     Chain,
+    ChainProblem,
     OraclePlanner,
     assignment_lower_bound,
     brute_force,
@@ -16,9 +17,10 @@ from mopor_maniskill.policies.planner.oracle import (
     oracle_solution,
     ortools_atsp,
     path_cost,
+    refine_order,
 )
 
-from mopor_maniskill.core.planning import EuclideanMetric, PickPlace
+from mopor_maniskill.core.planning import EuclideanMetric, PickPlace, PlanningStateError
 
 
 def _problem(seed, n, with_preds):
@@ -70,8 +72,6 @@ def test_oracle_planner_executes_its_plan():
 
 
 def test_refine_order_improves_an_order_cost_and_keeps_precedences():
-    from mopor_maniskill.policies.planner.oracle import refine_order
-
     target = [4, 3, 2, 1, 0]
 
     def cost(order):  # displacement from the target order: no pairwise metric can express it
@@ -87,10 +87,6 @@ def test_refine_order_improves_an_order_cost_and_keeps_precedences():
 
 
 def test_held_karp_names_a_precedence_cycle_or_an_unreachable_leg():
-    from mopor_maniskill.policies.planner.oracle import ChainProblem
-
-    from mopor_maniskill.core.planning import PlanningStateError
-
     p = _problem(0, 4, False)
     cyclic = ChainProblem(p.start, p.cost, (1 << 1, 1 << 0, 0, 0))  # 0 after 1 and 1 after 0
     with pytest.raises(PlanningStateError, match=r"cycle among chains \[0, 1\]"):
@@ -106,8 +102,6 @@ def test_held_karp_names_a_precedence_cycle_or_an_unreachable_leg():
 def _shelf_swap_mdp(start_done):
     """Two objects trading the two shelves of one cabinet (3 cm apart in the plane) and a third
     object across the room."""
-    from mopor_maniskill.policies.planner.mdp import RearrangementMDP
-
     return RearrangementMDP(positions=np.array([[1.0, 1.0], [1.03, 1.0], [4.0, 4.0]]),
                             goals=np.array([[1.03, 1.0], [1.0, 1.0], [5.0, 5.0]]), agent_start=(0.0, 0.0),
                             block_radius_m=0.05, start_done=start_done)
@@ -133,7 +127,5 @@ def test_objects_trading_shelves_are_planned_when_the_start_says_they_are_mispla
 
 
 def test_start_done_must_name_every_object():
-    from mopor_maniskill.core.planning import PlanningStateError
-
     with pytest.raises(PlanningStateError, match="start_done has 2 entries for 3 objects"):
         _shelf_swap_mdp([False, False])

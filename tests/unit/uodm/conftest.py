@@ -10,6 +10,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from mopor_maniskill.policies.uodm.data import read_amt
+from mopor_maniskill.policies.uodm.encoder import TextEncoder
+from mopor_maniskill.policies.uodm.model import SHIPPED_WEIGHTS, UODM
 
 REPO = Path(__file__).resolve().parents[3]
 AMT_CSV = REPO.parent / "shared" / "data" / "amt" / "amt_orr_trainval.csv"
@@ -33,22 +36,16 @@ def amt_csv() -> Path:
 
 @pytest.fixture(scope="session")
 def amt_rows(amt_csv):
-    from mopor_maniskill.policies.uodm.data import read_amt
-
     return read_amt(amt_csv)
 
 
 @pytest.fixture(scope="session")
 def encoder():
-    from mopor_maniskill.policies.uodm.encoder import TextEncoder
-
     return TextEncoder(cache_dir=None)  # memory cache only: tests never write to ~/.cache
 
 
 @pytest.fixture(scope="session")
 def shipped_model(encoder):
-    from mopor_maniskill.policies.uodm.model import SHIPPED_WEIGHTS, UODM
-
     if not SHIPPED_WEIGHTS.is_file():
         pytest.fail(f"shipped UODM weights missing at {SHIPPED_WEIGHTS}")
     model = UODM.load(SHIPPED_WEIGHTS, cache_dir=None)

@@ -1,6 +1,8 @@
 import pytest
 from mopor_maniskill.policies.uodm.data import (
+    AMTRow,
     UODMDataError,
+    ranking_target,
     read_amt,
     read_pairs,
     receptacle_phrase,
@@ -71,8 +73,6 @@ def test_label_words():
 
 
 def test_ranking_targets_order_misplaced_before_correct():
-    from mopor_maniskill.policies.uodm.data import AMTRow, ranking_target
-
     put_away = AMTRow("mug", "kitchen", "top_cabinet", 8, 1, 1, 0.7, "probable", "train")
     left_out = AMTRow("mug", "kitchen", "counter", 1, 8, 1, 0.4, "probable", "train")
     assert ranking_target(put_away) == 0.7 and ranking_target(left_out) == 0.4

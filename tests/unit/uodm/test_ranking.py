@@ -3,6 +3,9 @@
 import numpy as np
 import pytest
 from mopor_maniskill.policies.uodm import ReceptacleCandidate as RC
+from mopor_maniskill.policies.uodm.data import PROJECT_RECEPTACLE_ALIASES, canonical_receptacle
+
+from mopor_maniskill.core.receptacle_catalog import RECEPTACLE_CATEGORIES
 
 pytestmark = pytest.mark.encoder
 
@@ -85,14 +88,11 @@ def test_bad_calls_are_errors(shipped_model):
 def test_project_receptacle_names_score_as_their_housekeep_category(shipped_model):
     """The apartments' 'nightstand' or 'office' are scored as the Housekeep names the networks
     learned ('chest', 'home_office'), not as unseen words."""
-    from mopor_maniskill.policies.uodm.data import PROJECT_RECEPTACLE_ALIASES, canonical_receptacle
-
     project = shipped_model.score_pairs(["apple", "book", "laptop"], ["kitchen", "bedroom", "office"],
                                         ["kitchen_cabinet", "nightstand", "desk"])
     housekeep = shipped_model.score_pairs(["apple", "book", "laptop"], ["kitchen", "bedroom", "home_office"],
                                           ["bottom_cabinet", "chest", "table"])
     np.testing.assert_allclose(project, housekeep)
     assert canonical_receptacle("fridge") == "fridge"  # Housekeep names pass through
-    from mopor_maniskill.core.receptacle_catalog import RECEPTACLE_CATEGORIES
     unknown = set(PROJECT_RECEPTACLE_ALIASES) - set(RECEPTACLE_CATEGORIES)
     assert not unknown, f"aliases for categories the apartments never have: {unknown}"
