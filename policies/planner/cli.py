@@ -19,6 +19,7 @@ def main(argv: list[str]) -> int:
         print(USAGE)
         return 0
     sub, rest = argv[0], argv[1:]
+    # a subcommand's module is imported once chosen, as in mopor_maniskill/cli.py (help stays instant)
     if sub == "train":
         from .train import main as run
     elif sub == "bench":
