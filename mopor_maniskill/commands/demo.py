@@ -27,8 +27,21 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+import imageio.v2 as imageio
 import numpy as np
+import torch
 import tyro
+
+from mopor_maniskill.benchmark.generator import generate_episode
+from mopor_maniskill.eval.driver import finalize
+from mopor_maniskill.eval.episode_task import episode_row, make_env
+from mopor_maniskill.eval.methods import get_method
+from mopor_maniskill.eval.results import ResultsWriter
+from mopor_maniskill.eval.runner import EpisodeRunner
+from mopor_maniskill.eval.summary import git_sha, now
+from mopor_maniskill.eval.task import EvalConfig, EvalTask, config_hash
+from mopor_maniskill.notebook_helpers import camera_images
+from mopor_maniskill.viz import color_segmentation, colorize_depth, save_steps, save_topdown
 
 __all__ = ["DemoArgs", "main", "run_demo"]
 
@@ -72,19 +85,7 @@ def _write_steps(steps, path: Path) -> str:
 
 def run_demo(args: DemoArgs, log=print) -> dict:
     """Run the demo; returns the summary also written to ``demo.json``."""
-    import imageio.v2 as imageio
-    import torch
 
-    from mopor_maniskill.benchmark.generator import generate_episode
-    from mopor_maniskill.eval.driver import finalize
-    from mopor_maniskill.eval.methods import get_method
-    from mopor_maniskill.eval.results import ResultsWriter
-    from mopor_maniskill.eval.episode_task import episode_row, make_env
-    from mopor_maniskill.eval.runner import EpisodeRunner
-    from mopor_maniskill.eval.summary import git_sha, now
-    from mopor_maniskill.eval.task import EvalConfig, EvalTask, config_hash
-    from mopor_maniskill.notebook_helpers import camera_images
-    from mopor_maniskill.viz import color_segmentation, colorize_depth, save_steps, save_topdown
 
     t0 = time.perf_counter()
     started = now()

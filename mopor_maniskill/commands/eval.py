@@ -21,7 +21,12 @@ from pathlib import Path
 
 import tyro
 
+from mopor_maniskill.eval.driver import EvalRun, EvalRunError, finalize, run_eval
+from mopor_maniskill.eval.merge import merge_runs
 from mopor_maniskill.eval.methods import MethodError, get_method, method_names
+from mopor_maniskill.eval.shards import parse_shard
+from mopor_maniskill.eval.summary import summarize
+from mopor_maniskill.eval.task import EvalConfig
 
 DEFAULT_METHODS = ("ours", "ours-gt", "ours-rs", "ours-ge", "ours-hp", "oracle")
 
@@ -75,10 +80,6 @@ class MergeArgs:
 
 
 def _eval(argv: list[str]) -> int:
-    from mopor_maniskill.eval.driver import EvalRun, EvalRunError, run_eval
-    from mopor_maniskill.eval.shards import parse_shard
-    from mopor_maniskill.eval.summary import summarize
-    from mopor_maniskill.eval.task import EvalConfig
 
     args = tyro.cli(EvalArgs, args=argv, prog="mopor eval")
     for m in args.methods:  # registered names, or module:ATTRIBUTE naming a Method
@@ -119,8 +120,6 @@ def _short(v) -> str:
 
 
 def _merge(argv: list[str]) -> int:
-    from mopor_maniskill.eval.merge import merge_runs
-    from mopor_maniskill.eval.summary import summarize
 
     args = tyro.cli(MergeArgs, args=argv, prog="mopor eval merge")
     try:
@@ -134,8 +133,6 @@ def _merge(argv: list[str]) -> int:
 
 
 def _summarize(argv: list[str]) -> int:
-    from mopor_maniskill.eval.driver import finalize
-    from mopor_maniskill.eval.summary import summarize
 
     if len(argv) != 1 or argv[0].startswith("-"):
         print("usage: mopor eval summarize DIR   (rewrite DIR's summaries from DIR/episodes.csv)", file=sys.stderr)

@@ -46,6 +46,7 @@ from dataclasses import fields
 from multiprocessing.connection import wait as mp_wait
 
 from mopor_maniskill.core.status import EpisodeFailure, tagged
+from mopor_maniskill.ray_support import RayMissingError, import_ray, install_hint, ray_runtime
 
 from .rows import EpisodeRow
 from .task import EvalTask, config_hash, run_task
@@ -54,14 +55,10 @@ __all__ = ["BACKENDS", "RAY_INSTALL_HINT", "RayMissingError", "check_backend", "
 
 BACKENDS = ("local", "ray")
 
-RAY_INSTALL_HINT = ("the 'ray' backend needs Ray, an optional dependency: "
-                    "pip install -e '.[ray]'  (or: pip install 'mopor-maniskill[ray]')")
+RAY_FEATURE = "the 'ray' backend"
+RAY_INSTALL_HINT = install_hint(RAY_FEATURE)
 
 TaskFn = Callable[[EvalTask], EpisodeRow]
-
-
-class RayMissingError(ImportError):
-    """``backend="ray"`` was asked for but Ray is not installed (the message says how to install it)."""
 
 
 # ------------------------------------------------------------------------------------ rows
@@ -156,7 +153,7 @@ def check_backend(backend: str) -> None:
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
     if backend == "ray":
-        _import_ray()
+        import_ray(RAY_FEATURE)
 
 
 def run_tasks(tasks: Sequence[EvalTask], *, backend: str = "local", workers: int = 1,
@@ -299,14 +296,6 @@ def _run_local(tasks, workers, on_row, fn, max_retries, progress) -> int:
 # ------------------------------------------------------------------------------------ ray
 
 
-def _import_ray():
-    try:
-        import ray
-    except ImportError as exc:
-        raise RayMissingError(RAY_INSTALL_HINT) from exc
-    return ray
-
-
 def _ray_entry(fn: TaskFn, task: EvalTask) -> EpisodeRow:
     """Body of one Ray task (runs in a Ray worker process)."""
     return _call(fn, task)
@@ -326,14 +315,11 @@ def _ray_error_reason(ray, exc: BaseException, max_retries: int) -> str:
 
 
 def _run_ray(tasks, workers, on_row, fn, address, max_retries, progress) -> int:
-    ray = _import_ray()
-    owned = False
-    if not ray.is_initialized():
-        if address:
-            ray.init(address=address)
-        else:
-            ray.init(num_cpus=workers, include_dashboard=False)
-        owned = True
+    with ray_runtime(RAY_FEATURE, address=address, num_cpus=workers) as ray:
+        return _run_ray_tasks(ray, tasks, on_row, fn, max_retries, progress)
+
+
+def _run_ray_tasks(ray, tasks, on_row, fn, max_retries, progress) -> int:
     remote = ray.remote(num_cpus=1, max_retries=max_retries, retry_exceptions=False)(_ray_entry)
     done = 0
     refs: dict = {}
@@ -357,6 +343,4 @@ def _run_ray(tasks, workers, on_row, fn, address, max_retries, progress) -> int:
         for ref in refs:  # not delivered: on_row raised or the driver was interrupted
             with contextlib.suppress(Exception):
                 ray.cancel(ref, force=True)
-        if owned:
-            ray.shutdown()
     return done

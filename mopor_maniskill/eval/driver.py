@@ -12,9 +12,22 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mopor_maniskill.benchmark.splits import get_split
+
+from .backends import check_backend, run_tasks
 from .methods import get_method
+from .results import ResultsWriter, fill_oracle_ttl, finished_keys, read_rows, rewrite
 from .rows import EpisodeRow
-from .task import EvalConfig, EvalTask
+from .shards import shard_items
+from .summary import (
+    git_sha,
+    now,
+    plot_ttl_vs_objects,
+    write_run_json,
+    write_summary_csv,
+    write_summary_md,
+)
+from .task import EvalConfig, EvalTask, config_hash, run_task
 
 __all__ = ["EvalRun", "EvalRunError", "build_tasks", "finalize", "run_eval"]
 
@@ -44,14 +57,11 @@ class EvalRun:
 
 def build_tasks(run: EvalRun, git_sha: str = "") -> list[EvalTask]:
     """Every (split, episode index, method) of the run, in that order, then this shard's part."""
-    from .shards import shard_items
 
     for m in run.methods:
         get_method(m)  # unknown names fail before any work starts
     if run.episodes < 1:
         raise EvalRunError(f"episodes must be >= 1, got {run.episodes}")
-    from mopor_maniskill.benchmark.splits import get_split
-
     for s in run.splits:
         get_split(s)
     tasks = [EvalTask(s, run.seed, i, m, run.config, git_sha=git_sha)
@@ -62,8 +72,6 @@ def build_tasks(run: EvalRun, git_sha: str = "") -> list[EvalTask]:
 def finalize(out: Path, methods: Sequence[str] | None = None, run_config: dict | None = None,
              argv: Sequence[str] | None = None, started=None) -> list[EpisodeRow]:
     """Fill the oracle TTL column and write the summaries of ``out/episodes.csv``."""
-    from .results import fill_oracle_ttl, read_rows, rewrite
-    from .summary import plot_ttl_vs_objects, write_run_json, write_summary_csv, write_summary_md
 
     csv = out / "episodes.csv"
     rows = fill_oracle_ttl(read_rows(csv)) if csv.exists() else []
@@ -79,10 +87,6 @@ def finalize(out: Path, methods: Sequence[str] | None = None, run_config: dict |
 
 def run_eval(run: EvalRun, argv: Sequence[str] | None = None, fn=None) -> list[EpisodeRow]:
     """Run the evaluation; returns every row of ``out/episodes.csv`` afterwards."""
-    from .backends import check_backend, run_tasks
-    from .results import ResultsWriter, finished_keys
-    from .summary import git_sha, now, write_run_json
-    from .task import config_hash, run_task
 
     check_backend(run.backend)  # an unknown backend or a missing Ray: fail before writing anything
     out = Path(run.out)

@@ -9,6 +9,7 @@ import time
 import gymnasium as gym
 import torch
 
+import mopor_maniskill.tasks  # noqa: F401  (the simulator: registers MoPOR-Rearrange-v1)
 from mopor_maniskill.benchmark.generator import generate_episode
 from mopor_maniskill.core.episode import EpisodeSpec
 from mopor_maniskill.core.metrics import eod, srn, ttl
@@ -25,8 +26,6 @@ __all__ = ["episode_row", "make_env", "run_episode_task"]
 
 def make_env(spec: EpisodeSpec, config: EvalConfig, video: bool = False):
     """The env the runner expects, for ``spec``; with ``video`` wrapped in a FrameRecorder."""
-    import mopor_maniskill.tasks  # noqa: F401  (the simulator: registers MoPOR-Rearrange-v1 on import)
-
     kw = {"render_mode": "rgb_array", "human_render_camera_configs": {"width": 320, "height": 320}} if video else {}
     env = gym.make("MoPOR-Rearrange-v1", episode=spec.to_dict(), obs_mode="rgb+depth+segmentation",
                    control_mode="pd_base_pos", camera_width=config.camera, camera_height=config.camera,
