@@ -14,7 +14,9 @@ import numpy as np
 from mopor_maniskill.core.agent_model import AGENT_RADIUS_M, REACH_M
 from mopor_maniskill.core.boxes import Box3D, BoxArray, boxes_overlap_matrix, points_in_footprints
 from mopor_maniskill.core.episode import EpisodeSpec, Pose2D, ReceptacleSpec
+from mopor_maniskill.core.furniture import build_furniture
 from mopor_maniskill.core.navgrid import Footprint
+from mopor_maniskill.core.receptacle_catalog import receptacle_category
 
 __all__ = [
     "HOLD_FORWARD_M",
@@ -36,6 +38,7 @@ __all__ = [
     "reach_stand_points",
     "stand_candidates",
     "support_of",
+    "swept_parts",
     "swing_clearance",
 ]
 
@@ -60,13 +63,10 @@ SWING_MARGIN_M = 0.05
 
 
 @functools.lru_cache(maxsize=256)
-def _swept_parts(category: str, size: tuple[float, float, float]):
+def swept_parts(category: str, size: tuple[float, float, float]):
     """Per joint of a receptacle model: ('revolute', hinge xy, radius, closed-direction angle,
     turn sign, angle swept to the open fraction) or ('prismatic', x0, x1, front y, travel), in
     the receptacle's local frame (front faces -y)."""
-    from mopor_maniskill.core.furniture import build_furniture
-    from mopor_maniskill.core.receptacle_catalog import receptacle_category
-
     cat = receptacle_category(category)
     model = build_furniture(cat.kind, size, **cat.params)
     out = []
@@ -105,7 +105,7 @@ def swing_clearance(rec: ReceptacleSpec, xy) -> float:
         return math.inf
     px, py = rec.pose.inverse_transform(float(xy[0]), float(xy[1]))
     best = math.inf
-    for part in _swept_parts(rec.category, tuple(float(v) for v in rec.size)):
+    for part in swept_parts(rec.category, tuple(float(v) for v in rec.size)):
         if part[0] == "revolute":
             _, (hx, hy), r, phi0, sign, need = part
             dx, dy = px - hx, py - hy
@@ -130,7 +130,7 @@ def open_door_clearance(rec: ReceptacleSpec, xy, qpos) -> float:
     :func:`swing_clearance` this is the doors' present place, e.g. to stand beside an open door
     without being behind it."""
     px, py = rec.pose.inverse_transform(float(xy[0]), float(xy[1]))
-    parts = _swept_parts(rec.category, tuple(float(v) for v in rec.size))
+    parts = swept_parts(rec.category, tuple(float(v) for v in rec.size))
     best = math.inf
     for part, q in zip(parts, qpos):
         if part[0] != "revolute":
@@ -151,7 +151,7 @@ def open_door_footprints(rec: ReceptacleSpec, qpos, min_fraction: float = 0.2) -
     (:class:`~mopor_maniskill.core.navgrid.Footprint`, world frame) for a map to plan a drive
     with: a base driven into an open door pushes it (shut, from the outside)."""
     out = []
-    parts = _swept_parts(rec.category, tuple(float(v) for v in rec.size))
+    parts = swept_parts(rec.category, tuple(float(v) for v in rec.size))
     for part, q, j in zip(parts, qpos, rec.joints):
         if part[0] != "revolute" or float(q) < j.lower + min_fraction * (j.upper - j.lower):
             continue

@@ -10,8 +10,8 @@ from types import SimpleNamespace
 
 import pytest
 
-from mopor_maniskill.core.world_model import SkillResult
 from mopor_maniskill.core.status import SkillStatus
+from mopor_maniskill.core.world_model import SkillResult
 from mopor_maniskill.skills import carry
 
 

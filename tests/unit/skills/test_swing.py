@@ -11,9 +11,9 @@ from mopor_maniskill.core.episode import Pose2D, ReceptacleSpec
 from mopor_maniskill.core.furniture import build_furniture
 from mopor_maniskill.core.receptacle_catalog import receptacle_category
 from mopor_maniskill.skills.scene import (
-    _swept_parts,
     clear_of_swing,
     open_door_clearance,
+    swept_parts,
     swing_clearance,
 )
 
@@ -31,7 +31,7 @@ def _at(rec, lx, ly):
 
 def test_a_single_door_sweeps_its_width_in_front_of_its_hinge():
     fridge = _rec("fridge", (0.77, 0.68, 1.7))
-    (kind, (hx, hy), radius, *_), = _swept_parts(fridge.category, fridge.size)
+    (kind, (hx, hy), radius, *_), = swept_parts(fridge.category, fridge.size)
     assert kind == "revolute" and abs(abs(hx) - 0.385) < 0.01 and hy < -0.33
     assert 0.76 < radius < 0.8  # the door's width, handle included
     # right in front, 0.75 m out: the door's free edge passes through the base
@@ -47,14 +47,14 @@ def test_a_single_door_sweeps_its_width_in_front_of_its_hinge():
 
 def test_two_doors_each_sweep_half_the_width_and_drawers_slide_straight_out():
     cab = _rec("kitchen_cabinet", (1.16, 0.57, 0.86), yaw=-1.2)
-    parts = _swept_parts(cab.category, cab.size)
+    parts = swept_parts(cab.category, cab.size)
     assert [p[0] for p in parts] == ["revolute", "revolute"]
     assert all(0.57 < p[2] < 0.62 for p in parts)
     # the stand where a door stalled against the carried object (0.62 m aside, 0.98 m out)
     assert not clear_of_swing(cab, _at(cab, 0.62, -0.98))
     assert clear_of_swing(cab, _at(cab, 0.0, -1.2))
     dresser = _rec("dresser", (1.0, 0.5, 0.9))
-    assert {p[0] for p in _swept_parts(dresser.category, dresser.size)} == {"prismatic"}
+    assert {p[0] for p in swept_parts(dresser.category, dresser.size)} == {"prismatic"}
     assert not clear_of_swing(dresser, _at(dresser, 0.0, -0.45))  # where the drawers come out
     assert clear_of_swing(dresser, _at(dresser, 0.0, -1.2))
     assert clear_of_swing(dresser, _at(dresser, 0.85, -0.3))  # beside them
@@ -67,7 +67,7 @@ def test_furniture_without_joints_has_no_swing():
 
 def test_an_open_door_panel_is_where_its_angle_puts_it():
     fridge = _rec("fridge", (0.77, 0.68, 1.7))
-    (_, (hx, hy), *_), = _swept_parts(fridge.category, fridge.size)
+    (_, (hx, hy), *_), = swept_parts(fridge.category, fridge.size)
     # closed, the panel lies along the front: a point 0.5 m in front of its middle is 0.5 m off
     assert abs(open_door_clearance(fridge, _at(fridge, 0.0, hy - 0.5), [0.0]) - 0.5) < 0.02
     # open a quarter turn, the panel sticks straight out of the front at the hinge: 0.75 m out
@@ -83,7 +83,7 @@ def test_side_looks_behind_an_open_door_stand_clear_of_it():
     from mopor_maniskill.skills.explore import SIDE_LOOK_M, side_stands
 
     fridge = _rec("fridge", (0.77, 0.68, 1.7))
-    (_, (hx, _), *_), = _swept_parts(fridge.category, fridge.size)
+    (_, (hx, _), *_), = swept_parts(fridge.category, fridge.size)
     stands = side_stands(fridge, [1.75])  # the door wide open
     local = [fridge.pose.inverse_transform(*s) for s, _ in stands]
     free = [lx for lx, _ in local if math.copysign(1, lx) != math.copysign(1, hx)]
@@ -112,7 +112,7 @@ def test_an_open_door_is_drawn_into_a_map_and_a_path_goes_round_it():
     from mopor_maniskill.skills.scene import open_door_footprints
 
     fridge = _rec("fridge", (0.77, 0.68, 1.7))
-    (_, (hx, hy), radius, *_), = _swept_parts(fridge.category, fridge.size)
+    (_, (hx, hy), radius, *_), = swept_parts(fridge.category, fridge.size)
     assert open_door_footprints(fridge, [0.0]) == [] and open_door_footprints(fridge, [0.2]) == []
     fp, = open_door_footprints(fridge, [math.pi / 2])  # straight out of the front at the hinge
     local = [fridge.pose.inverse_transform(*c) for c in fp.corners()]
