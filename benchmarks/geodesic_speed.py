@@ -1,7 +1,7 @@
 """Geodesic distances on the navigation grid: speed and accuracy (single thread).
 
 Speed: all-pairs distances among 100 points on random 20 m x 15 m apartment maps at 5 cm cells
-(``random_varied_layout``; 80 points on free floor, 20 on furniture, which are snapped to
+(``random_partition_map``; 80 points on free floor, 20 on furniture, which are snapped to
 the nearest free cell). *cold* = a fresh ``Geodesics`` (components, corners, corner
 visibility graph) plus the query; *warm* = the query on a map whose corner graph is built.
 For scale, the same all-pairs by one 8-connected grid Dijkstra per source (scipy).
@@ -32,7 +32,8 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from mopor_maniskill.core.episode import Doorway, Layout, Pose2D, Room
-from mopor_maniskill.core.navgrid import M2D, Footprint, Geodesics, random_varied_layout
+from mopor_maniskill.core.navgrid import M2D, Footprint, Geodesics
+from mopor_maniskill.core.navgrid.random_maps import random_partition_map
 
 
 @dataclass(frozen=True)
@@ -72,7 +73,7 @@ def _timed(fn):
 def speed(args: Args) -> tuple[float, float, float, float]:
     cold_all, warm_all, cold_cpu, warm_cpu = [], [], [], []
     for seed in range(args.seeds):
-        vl = random_varied_layout(seed)
+        vl = random_partition_map(seed)
         pts = _points(vl, args.points, np.random.default_rng(seed))
         cold, warm = [], []
         for _ in range(args.repeats):

@@ -19,12 +19,12 @@ from mopor_maniskill.core.navgrid import (
     GeodesicDistance,
     Geodesics,
     NoPathError,
-    _LineOfSight,
     distance_matrix,
-    random_varied_layout,
     segment_cells,
     segments_clear,
 )
+from mopor_maniskill.core.navgrid.random_maps import random_partition_map
+from mopor_maniskill.core.navgrid.raycast import LineOfSight
 
 
 def assert_path_clear(grid: M2D, waypoints: np.ndarray):
@@ -50,8 +50,8 @@ def free_points(grid: M2D, n: int, rng, component=None) -> np.ndarray:
 
 
 @pytest.fixture(scope="module")
-def varied():
-    return random_varied_layout(7)
+def partition_map():
+    return random_partition_map(7)
 
 
 # ----------------------------------------------------------------------------- open room
@@ -79,8 +79,8 @@ def _open_room() -> M2D:
 
 
 # ----------------------------------------------------------------------------- walls, doorways
-def test_paths_avoid_walls_and_furniture(varied):
-    grid = varied.grid
+def test_paths_avoid_walls_and_furniture(partition_map):
+    grid = partition_map.grid
     rng = np.random.default_rng(0)
     pts = free_points(grid, 40, rng)
     geo = grid.geodesics
@@ -179,11 +179,11 @@ def test_approach_prefers_the_main_floor_over_a_pocket():
 
 
 # ----------------------------------------------------------------------------- all pairs
-def test_all_pairs_is_symmetric_and_matches_single_queries(varied):
-    grid = varied.grid
+def test_all_pairs_is_symmetric_and_matches_single_queries(partition_map):
+    grid = partition_map.grid
     geo = grid.geodesics
     rng = np.random.default_rng(3)
-    on_furniture = np.array([[fp.pose.x, fp.pose.y] for fp in varied.footprints[:5]])
+    on_furniture = np.array([[fp.pose.x, fp.pose.y] for fp in partition_map.footprints[:5]])
     pts = np.concatenate([free_points(grid, 15, rng), on_furniture])
     d = geo.distance_matrix(pts)
     assert d.shape == (20, 20)
@@ -286,10 +286,10 @@ def test_distance_field(make_two_rooms):
         geo.distance_field(src, connectivity=4)
 
 
-def test_geodesic_distance_adapter_is_a_metric(varied):
+def test_geodesic_distance_adapter_is_a_metric(partition_map):
     from mopor_maniskill.core.planning import Metric, as_metric
 
-    grid = varied.grid
+    grid = partition_map.grid
     fn = GeodesicDistance(grid)
     rng = np.random.default_rng(5)
     pts = free_points(grid, 6, rng)
@@ -330,16 +330,16 @@ def test_fast_line_of_sight_matches_the_reference(seed):
     a[::3] = np.round(a[::3])                 # cell centres: exact diagonals and ties
     b[::3] = np.round(b[::3])
     b[::7] = a[::7]                           # zero-length segments
-    fast = _LineOfSight(blocked, factor=int(rng.choice([2, 4]))).clear(a, b)
+    fast = LineOfSight(blocked, factor=int(rng.choice([2, 4]))).clear(a, b)
     np.testing.assert_array_equal(fast, segments_clear(blocked, a, b))
 
 
-# ----------------------------------------------------------------------------- varied layouts
-def test_random_varied_layout_is_seeded_and_connected():
-    a, b = random_varied_layout(11), random_varied_layout(11)
+# ----------------------------------------------------------------------------- random partition maps
+def test_random_partition_map_is_seeded_and_connected():
+    a, b = random_partition_map(11), random_partition_map(11)
     np.testing.assert_array_equal(a.grid.occupied, b.grid.occupied)
     assert a.layout == b.layout and a.footprints == b.footprints
-    assert not np.array_equal(a.grid.occupied, random_varied_layout(12).grid.occupied)
+    assert not np.array_equal(a.grid.occupied, random_partition_map(12).grid.occupied)
     x0, y0, x1, y1 = a.layout.bounds
     assert (x0, y0, x1, y1) == (0.0, 0.0, 20.0, 15.0)
     assert 3 <= len(a.layout.rooms) <= 7 and len(a.layout.doorways) == len(a.layout.rooms) - 1
