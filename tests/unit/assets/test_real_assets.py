@@ -21,6 +21,7 @@ from mopor_maniskill.tasks.assets.real import (
     MissingRealAssetsError,
     RealAssetLibrary,
     default_cache_dir,
+    sh3d,
 )
 
 from mopor_maniskill.core.receptacle_catalog import RECEPTACLE_CATEGORIES
@@ -277,7 +278,7 @@ def test_objects_without_a_fitting_scan_give_reasons(lib):
 @needs_ycb
 def test_properties_parser_handles_continuations_and_escapes():
     text = "# c\n! c\nname#1=A \\\n  b\nkey\\:x = v\\u00e9\nempty\n"
-    assert real._parse_properties(text) == {"name#1": "A b", "key:x": "v\u00e9", "empty": ""}
+    assert sh3d._parse_properties(text) == {"name#1": "A b", "key:x": "v\u00e9", "empty": ""}
 
 
 def test_attribution_file_lists_every_candidate_model():
