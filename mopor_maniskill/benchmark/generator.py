@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -57,9 +57,8 @@ class GeneratorConfig:
 
     max_attempts: int = 200
     """Attempts before giving up on one episode. An episode is the first attempt that succeeds,
-    so raising this changes no episode that generated before. multi-20-po has a long tail
-    (attempts used, seed 23 episodes 0-19: median 11, 57 and 81 at the top; 60 made its
-    episode 15 a failure of every method)."""
+    so raising this changes no episode that generated before. multi-20-po has a long tail: a
+    few episodes need 60 to 90 attempts."""
     attempts_per_layout: int = 3
     """Object placements tried in one apartment (and start pose) before a fresh layout."""
     start_candidates: int = 24
@@ -111,8 +110,52 @@ def _placement(slot: SurfaceSlot, size, x, y) -> Placement:
                      round(float(slot.receptacle.pose.yaw), 6))
 
 
+def _class_quota(split: SplitConfig) -> dict[str, int]:
+    """How many objects of each observability class the split's episodes hold."""
+    return {"visible": split.n_visible, "po": split.n_po, "fo": split.n_fo}
+
+
+def _draw_size(cat: ObjectCategory, rng: np.random.Generator) -> tuple[float, float, float]:
+    """An object size of ``cat`` (uniform in its size range, mm precision)."""
+    return tuple(round(float(v), 3) for v in rng.uniform(cat.size_min, cat.size_max))
+
+
+@dataclass
+class _Draft:
+    """One attempt's episode under construction; objects are numbered 0 .. n-1, the swap pairs
+    first (objects 0 .. 2P-1). An observability class is "visible" (in the first view), "po"
+    (out of view) or "fo" (inside a closed receptacle)."""
+
+    start: Pose2D
+    vis_points: dict[tuple[str, str], np.ndarray]
+    """Per open surface, its points seen from ``start`` (see ``_Attempt._visible_points``)."""
+    quota: dict[str, int]
+    """Objects of each observability class still to place."""
+    goal_occ: SurfaceOccupancy
+    cur_occ: SurfaceOccupancy
+    """What the goals and the current places take on each surface."""
+    cats: list[ObjectCategory] = field(default_factory=list)
+    sizes: list[tuple[float, float, float]] = field(default_factory=list)
+    goals: dict[int, tuple[SurfaceSlot, Placement]] = field(default_factory=dict)
+    current: dict[int, tuple[SurfaceSlot, Placement]] = field(default_factory=dict)
+    want: dict[int, str] = field(default_factory=dict)
+    """The observability class each placed object was placed for."""
+
+    def take(self, kind: str) -> None:
+        """Count one object of class ``kind`` against its quota (none left: no change)."""
+        if self.quota[kind] > 0:
+            self.quota[kind] -= 1
+
+    def class_of(self, slot: SurfaceSlot) -> str:
+        """The observability class of a place."""
+        return "fo" if slot.surface.enclosed else ("visible" if slot.key in self.vis_points else "po")
+
+
 # --------------------------------------------------------------------------- the generator
 class _Attempt:
+    """One generation attempt: the apartment of its layout seed (shared by
+    ``GeneratorConfig.attempts_per_layout`` attempts), a start pose and the object placements."""
+
     def __init__(self, split: SplitConfig, seed: int, cfg: GeneratorConfig, layout_seed: int | None = None,
                  shared: dict | None = None):
         self.split = split
@@ -267,20 +310,42 @@ class _Attempt:
                               cfg=self.vis_cfg)
         return px >= self.cfg.findable_px
 
+    # ---- the attempt, phase by phase
     def build(self) -> EpisodeSpec:
+        """This attempt's episode; GenerationError when a phase cannot be met (the caller then
+        tries the next attempt). The phases draw from one random stream in this order."""
         sp = self.split
-        rng = self.rng
         start, vis_points = self.choose_start()
-        n = sp.n_objects
+        available = self._available_categories()
+        pair_kinds = self._swap_pair_classes()
+        d = _Draft(start, vis_points, _class_quota(sp),
+                   SurfaceOccupancy(self.cfg.gap_m), SurfaceOccupancy(self.cfg.gap_m))
+        self._draw_categories(d, available, pair_kinds)
+        swap_pairs = [(2 * k, 2 * k + 1) for k in range(sp.n_swap_pairs)]
+        rest = [int(i) for i in self.rng.permutation(range(2 * sp.n_swap_pairs, sp.n_objects))]
+        blockers, victims = rest[: sp.n_blocked], rest[sp.n_blocked: 2 * sp.n_blocked]
+        self._place_swap_pairs(d, swap_pairs, pair_kinds, available)
+        self._place_victim_goals(d, victims, blockers)
+        self._place_tidy_goals(d, available)
+        self._place_blockers(d, blockers, victims, rest)
+        self._place_by_class(d)
+        self._settle_visibility(d, fixed={i for p in swap_pairs for i in p} | set(blockers))
+        return self._final_spec(d)
+
+    def _available_categories(self) -> list[ObjectCategory]:
+        """The object categories with a tidy place in this apartment."""
         available = [c for c in OBJECT_CATEGORIES.values() if self._slots_for(c.tidy)]
         if not available:
             raise GenerationError("no object category has a tidy place in this apartment")
-        quota = {"visible": sp.n_visible, "po": sp.n_po, "fo": sp.n_fo}
-        # swap pairs come first (objects 0 .. 2P-1); their locations' classes, visible first
+        return available
+
+    def _swap_pair_classes(self) -> list[str]:
+        """The observability class of each swap pair's two places, within the class quotas:
+        about half the swap pairs in view (as in the paper's figure), the rest unseen."""
+        sp = self.split
         pair_kinds = []
-        budget = dict(quota)
+        budget = _class_quota(sp)
         for k in range(sp.n_swap_pairs):
-            # about half the swap pairs in view (as in the paper's figure), the rest unseen
             prefer_visible = k < min((sp.n_swap_pairs + 1) // 2, 5)
             unseen = max(("po", "fo"), key=lambda c: budget[c])
             kind = "visible" if (budget["visible"] >= 2 and (prefer_visible or budget[unseen] < 2)) else unseen
@@ -288,18 +353,23 @@ class _Attempt:
                 raise GenerationError(f"split {sp.name}: quotas leave no class for a swap pair")
             budget[kind] -= 2
             pair_kinds.append(kind)
+        return pair_kinds
 
-        def has_class(c, kind):
-            for slot, _ in self._slots_for(c.tidy, enclosed=(kind == "fo")):
-                if kind == "visible" and slot.key in vis_points:
-                    return True
-                if kind == "fo" or (kind == "po" and slot.key not in vis_points):
-                    return True
-            return False
+    def _kept_at_class(self, c: ObjectCategory, kind: str, vis_points) -> bool:
+        """Whether category ``c`` has a tidy place of observability class ``kind``."""
+        for slot, _ in self._slots_for(c.tidy, enclosed=(kind == "fo")):
+            if kind == "visible" and slot.key in vis_points:
+                return True
+            if kind == "fo" or (kind == "po" and slot.key not in vis_points):
+                return True
+        return False
 
-        cats: list[ObjectCategory] = []
+    def _draw_categories(self, d: _Draft, available, pair_kinds) -> None:
+        """Categories and sizes of all objects: swap partners kept at a place of their pair's
+        class (the second kept alike the first where one is), then the others, few repeats."""
+        rng, cats = self.rng, d.cats
         for kind in pair_kinds:
-            pool = [c for c in available if has_class(c, kind)]
+            pool = [c for c in available if self._kept_at_class(c, kind, d.vis_points)]
             if not pool:
                 raise GenerationError(f"no object category is tidily kept at a {kind} place")
             for k in range(2):
@@ -309,58 +379,47 @@ class _Attempt:
                 cats.append(fresh[int(rng.integers(len(fresh)))])
         order = list(rng.permutation(len(available)))
         k = 0
-        while len(cats) < n:
+        while len(cats) < self.split.n_objects:
             c = available[int(order[k % len(order)])]
             k += 1
             if c in cats and k < len(order):
                 continue
             cats.append(c)
-        sizes = [tuple(round(float(v), 3) for v in rng.uniform(c.size_min, c.size_max)) for c in cats]
-        swap_pairs = [(2 * k, 2 * k + 1) for k in range(sp.n_swap_pairs)]
-        idx = list(rng.permutation(range(2 * sp.n_swap_pairs, n)))
-        rest = [int(i) for i in idx]
-        blockers = rest[: sp.n_blocked]
-        goal_occ, cur_occ = SurfaceOccupancy(self.cfg.gap_m), SurfaceOccupancy(self.cfg.gap_m)
-        goals: dict[int, tuple[SurfaceSlot, Placement]] = {}
-        current: dict[int, tuple[SurfaceSlot, Placement]] = {}
-        want: dict[int, str] = {}
+        d.sizes.extend(_draw_size(c, rng) for c in cats)
 
-        def take(kind):
-            if quota[kind] <= 0:
-                return None
-            quota[kind] -= 1
-            return kind
-
-        def goal_at_class(i, kind, partner_size=None):
-            """Tidy goal for object i at a location of class ``kind`` (where a partner also fits)."""
-            cat, size = cats[i], sizes[i]
-            enclosed = kind == "fo"
-            slots = self._slots_for(cat.tidy, enclosed=enclosed)
-            rng.shuffle(slots)
-            for slot, _w in slots:
-                pts = None
-                if kind == "visible":
-                    # both the object and its partner (which will stand here) must look big enough
-                    small = tuple(min(a, b) for a, b in zip(size, partner_size or size))
-                    pts = self._big_enough(vis_points.get(slot.key), small, slot.surface.z + small[2] / 2)
-                    if pts is None:
-                        continue
-                elif kind == "po" and slot.key in vis_points:
-                    continue
-                big = tuple(max(a, b) for a, b in zip(size, partner_size or size))
+    def _goal_at_class(self, d: _Draft, i: int, kind: str, partner_size=None):
+        """Tidy goal for object i at a location of class ``kind`` (where a partner also fits)."""
+        cat, size = d.cats[i], d.sizes[i]
+        enclosed = kind == "fo"
+        slots = self._slots_for(cat.tidy, enclosed=enclosed)
+        self.rng.shuffle(slots)
+        for slot, _w in slots:
+            pts = None
+            if kind == "visible":
+                # both the object and its partner (which will stand here) must look big enough
                 small = tuple(min(a, b) for a, b in zip(size, partner_size or size))
-                xy = self._sample_on(slot, big, [goal_occ, cur_occ], rng, pts, findable_size=small)
-                if xy is not None:
-                    return slot, _placement(slot, size, *xy)
-            return None
+                pts = self._big_enough(d.vis_points.get(slot.key), small, slot.surface.z + small[2] / 2)
+                if pts is None:
+                    continue
+            elif kind == "po" and slot.key in d.vis_points:
+                continue
+            big = tuple(max(a, b) for a, b in zip(size, partner_size or size))
+            small = tuple(min(a, b) for a, b in zip(size, partner_size or size))
+            xy = self._sample_on(slot, big, [d.goal_occ, d.cur_occ], self.rng, pts, findable_size=small)
+            if xy is not None:
+                return slot, _placement(slot, size, *xy)
+        return None
 
-        # ---- swap pairs: i's current is j's goal and vice versa
+    def _place_swap_pairs(self, d: _Draft, swap_pairs, pair_kinds, available) -> None:
+        """Swap pairs: i's current place is j's goal and vice versa, both of one class (the
+        pair's, else another with quota), redrawing the pair's categories when none fits."""
+        rng, cats, sizes = self.rng, d.cats, d.sizes
         for (i, j), preferred in zip(swap_pairs, pair_kinds):
             kinds_to_try = [preferred] + [k for k in ("visible", "po", "fo") if k != preferred]
             for kind in kinds_to_try:
-                if quota[kind] < 2:
+                if d.quota[kind] < 2:
                     continue
-                pool = [c for c in available if has_class(c, kind)]
+                pool = [c for c in available if self._kept_at_class(c, kind, d.vis_points)]
                 if not pool:
                     continue
                 gi = gj = None
@@ -371,72 +430,76 @@ class _Attempt:
                             alike = [c for c in pool if _kept_alike(c, cats[i])] if k == j else []
                             pick = alike or pool
                             cats[k] = pick[int(rng.integers(len(pick)))]
-                            sizes[k] = tuple(round(float(v), 3) for v in rng.uniform(cats[k].size_min, cats[k].size_max))
-                    gi = goal_at_class(i, kind, sizes[j])
+                            sizes[k] = _draw_size(cats[k], rng)
+                    gi = self._goal_at_class(d, i, kind, sizes[j])
                     gj = None
                     if gi is not None:
-                        goal_occ.add(gi[0].key, i, footprint_rect(*gi[1].position[:2], gi[1].yaw, sizes[i]))
-                        gj = goal_at_class(j, kind, sizes[i])
+                        d.goal_occ.add(gi[0].key, i, footprint_rect(*gi[1].position[:2], gi[1].yaw, sizes[i]))
+                        gj = self._goal_at_class(d, j, kind, sizes[i])
                         if gj is None:
-                            goal_occ.remove(gi[0].key, i)
+                            d.goal_occ.remove(gi[0].key, i)
                     if gj is not None:
                         break
                 if gj is not None:
                     break
             else:
                 raise GenerationError("no tidy place of the right class for a swap object")
-            take(kind)
-            take(kind)
-            kind2 = kind
-            goal_occ.add(gj[0].key, j, footprint_rect(*gj[1].position[:2], gj[1].yaw, sizes[j]))
-            goals[i], goals[j] = gi, gj
-            current[i] = (gj[0], _placement(gj[0], sizes[i], *gj[1].position[:2]))
-            current[j] = (gi[0], _placement(gi[0], sizes[j], *gi[1].position[:2]))
+            d.take(kind)
+            d.take(kind)
+            d.goal_occ.add(gj[0].key, j, footprint_rect(*gj[1].position[:2], gj[1].yaw, sizes[j]))
+            d.goals[i], d.goals[j] = gi, gj
+            d.current[i] = (gj[0], _placement(gj[0], sizes[i], *gj[1].position[:2]))
+            d.current[j] = (gi[0], _placement(gi[0], sizes[j], *gi[1].position[:2]))
             for k in (i, j):
-                s, p = current[k]
-                cur_occ.add(s.key, k, footprint_rect(*p.position[:2], p.yaw, sizes[k]))
-            want[i], want[j] = kind2, kind
+                s, p = d.current[k]
+                d.cur_occ.add(s.key, k, footprint_rect(*p.position[:2], p.yaw, sizes[k]))
+            d.want[i] = d.want[j] = kind
 
-        # ---- victims of blocked goals get goals at a class the quotas still allow
-        victims = rest[sp.n_blocked: 2 * sp.n_blocked]
+    def _place_victim_goals(self, d: _Draft, victims, blockers) -> None:
+        """Victims of blocked goals get goals at a class the quotas still allow, with room for
+        their blocker reserved until it is placed."""
         for v, b in zip(victims, blockers):
             for kind in ("visible", "po", "fo"):
-                if quota[kind] <= 0:
+                if d.quota[kind] <= 0:
                     continue
-                g = goal_at_class(v, kind, sizes[b])
+                g = self._goal_at_class(d, v, kind, d.sizes[b])
                 if g is not None:
-                    goals[v] = g
-                    # reserve room for the blocker too until it is placed
-                    big = tuple(max(a, c) for a, c in zip(sizes[v], sizes[b]))
-                    goal_occ.add(g[0].key, v, footprint_rect(*g[1].position[:2], g[1].yaw, big))
+                    d.goals[v] = g
+                    big = tuple(max(a, c) for a, c in zip(d.sizes[v], d.sizes[b]))
+                    d.goal_occ.add(g[0].key, v, footprint_rect(*g[1].position[:2], g[1].yaw, big))
                     break
 
-        # ---- goals of everybody else (tidy priors, any class); a category whose tidy places are
-        # full (large apartments repeat categories) is swapped for another one
-        for i in range(n):
-            if i in goals:
+    def _place_tidy_goals(self, d: _Draft, available) -> None:
+        """Goals of everybody else (tidy priors, any class); a category whose tidy places are
+        full (large apartments repeat categories) is swapped for another one."""
+        rng = self.rng
+        for i in range(self.split.n_objects):
+            if i in d.goals:
                 continue
             for _redraw in range(8):
-                cat, size = cats[i], sizes[i]
+                cat, size = d.cats[i], d.sizes[i]
                 slots = self._slots_for(cat.tidy)
                 weights = np.array([w for _, w in slots], dtype=float)
                 order = rng.permutation(len(slots)) if len(slots) else []
                 order = sorted(order, key=lambda k: -weights[k] * rng.random())
                 for k in order:
                     slot = slots[int(k)][0]
-                    xy = self._sample_on(slot, size, [goal_occ], rng)
+                    xy = self._sample_on(slot, size, [d.goal_occ], rng)
                     if xy is not None:
-                        goals[i] = (slot, _placement(slot, size, *xy))
-                        goal_occ.add(slot.key, i, footprint_rect(*xy, slot.receptacle.pose.yaw, size))
+                        d.goals[i] = (slot, _placement(slot, size, *xy))
+                        d.goal_occ.add(slot.key, i, footprint_rect(*xy, slot.receptacle.pose.yaw, size))
                         break
-                if i in goals:
+                if i in d.goals:
                     break
-                cats[i] = available[int(rng.integers(len(available)))]
-                sizes[i] = tuple(round(float(v), 3) for v in rng.uniform(cats[i].size_min, cats[i].size_max))
-            if i not in goals:
+                d.cats[i] = available[int(rng.integers(len(available)))]
+                d.sizes[i] = _draw_size(d.cats[i], rng)
+            if i not in d.goals:
                 raise GenerationError(f"no free tidy place for a {cat.name}")
 
-        # ---- blocked goals: blocker b sits on victim v's goal (a victim whose goal class has quota)
+    def _place_blockers(self, d: _Draft, blockers, victims, rest) -> None:
+        """Blocked goals: blocker b sits on victim v's goal (a victim whose goal class has quota),
+        preferring a goal where commonsense would leave the blocker first."""
+        goals, sizes = d.goals, d.sizes
         victims_used: set[int] = set()
         paired = dict(zip(blockers, victims))
         for b in blockers:
@@ -444,37 +507,40 @@ class _Attempt:
             first = [paired[b]] if b in paired else []
             cands_v = [v for v in first + victims + rest if v != b and v not in victims_used]
             # a blocker sits where commonsense would leave it first (its misplaced or tidy places)
-            plausible = {p for p, _ in cats[b].misplaced} | {p for p, _ in cats[b].tidy}
+            plausible = {p for p, _ in d.cats[b].misplaced} | {p for p, _ in d.cats[b].tidy}
             cands_v.sort(key=lambda v: self._place_key(goals[v][0]) not in plausible)
             for v in cands_v:
                 slot, gp = goals[v]
-                kind = "fo" if slot.surface.enclosed else ("visible" if slot.key in vis_points else "po")
-                if quota[kind] <= 0 or slot.receptacle.id == goals[b][1].receptacle_id:
+                kind = d.class_of(slot)
+                if d.quota[kind] <= 0 or slot.receptacle.id == goals[b][1].receptacle_id:
                     continue
                 x, y = gp.position[:2]
                 if not (_fits(slot, sizes[b], x, y) and self._findable(slot, sizes[b], x, y)):
                     continue
                 r = footprint_rect(x, y, slot.receptacle.pose.yaw, sizes[b])
-                if cur_occ.hits(slot.key, r) or goal_occ.hits(slot.key, r, ignore=(v,)):
+                if d.cur_occ.hits(slot.key, r) or d.goal_occ.hits(slot.key, r, ignore=(v,)):
                     continue
-                take(kind)
-                goal_occ.add(slot.key, v, footprint_rect(x, y, slot.receptacle.pose.yaw, sizes[v]))
-                current[b] = (slot, _placement(slot, sizes[b], x, y))
-                cur_occ.add(slot.key, b, r)
-                want[b] = kind
+                d.take(kind)
+                d.goal_occ.add(slot.key, v, footprint_rect(x, y, slot.receptacle.pose.yaw, sizes[v]))
+                d.current[b] = (slot, _placement(slot, sizes[b], x, y))
+                d.cur_occ.add(slot.key, b, r)
+                d.want[b] = kind
                 victims_used.add(v)
                 placed = True
                 break
             if not placed:
-                raise GenerationError(f"no goal a blocker can occupy within the class quotas {quota}")
+                raise GenerationError(f"no goal a blocker can occupy within the class quotas {d.quota}")
 
-        # ---- everyone else: misplaced priors restricted to the class they are given
-        remaining = [i for i in range(n) if i not in current]
+    def _place_by_class(self, d: _Draft) -> None:
+        """Everyone else: misplaced priors restricted to the class each is given. The largest
+        non-bulky objects can be seen from afar: they take the visible slots; the smallest go
+        inside closed receptacles; the rest (bulky ones included) are out of view."""
+        sizes, quota = d.sizes, d.quota
+        remaining = [i for i in range(self.split.n_objects) if i not in d.current]
         kinds = [k for k, q in quota.items() for _ in range(q)]
         if len(kinds) != len(remaining):
             raise GenerationError("internal: class quotas do not match the remaining objects")
-        # the largest non-bulky objects can be seen from afar: they take the visible slots; the
-        # smallest go inside closed receptacles; the rest (bulky ones included) are out of view
+
         def extent(i):
             return sizes[i][0] * sizes[i][2] + sizes[i][1] * sizes[i][2]
 
@@ -488,33 +554,38 @@ class _Attempt:
         remaining = vis_set + fo_set + po_set
         kinds = ["visible"] * len(vis_set) + ["fo"] * len(fo_set) + ["po"] * len(po_set)
         for i, kind in zip(remaining, kinds):
-            if not self._place_current(i, kind, cats, sizes, goals, goal_occ, cur_occ, current, vis_points, rng):
-                raise GenerationError(f"no {kind} place for a misplaced {cats[i].name}")
-            want[i] = kind
+            if not self._place_current(d, i, kind):
+                raise GenerationError(f"no {kind} place for a misplaced {d.cats[i].name}")
+            d.want[i] = kind
 
-        # ---- verify visibility; re-place mismatching free objects a few times
-        fixed = {i for p in swap_pairs for i in p} | set(blockers)
+    def _settle_visibility(self, d: _Draft, fixed: set[int]) -> None:
+        """Verify every object's visibility against its class; re-place mismatching free objects
+        (or the free objects hiding a ``fixed`` swap/blocked one) a few times."""
+        n = self.split.n_objects
         for _round in range(6):
-            spec = self._spec(cats, sizes, goals, current, want, start, provisional=True)
+            spec = self._spec(d)
             vis = object_visibility(spec, "current", cfg=self.vis_cfg, static_boxes=self.static)
-            bad = [i for i in range(n) if not self._agrees(want[i], vis[spec.objects[i].id].label)]
+            bad = [i for i in range(n) if not self._agrees(d.want[i], vis[spec.objects[i].id].label)]
             if not bad:
-                break
+                return
             bad_fixed = [i for i in bad if i in fixed]
             if bad_fixed:
                 # a swap/blocked object is hidden by free objects in front of it: move those instead
-                occluders = self._occluders(spec, [spec.objects[i] for i in bad_fixed], fixed, start)
+                occluders = self._occluders(spec, [spec.objects[i] for i in bad_fixed], fixed, d.start)
                 if not occluders:
                     raise GenerationError("a swap/blocked object's visibility does not match its class")
                 bad = sorted({i for i in bad if i not in fixed} | occluders)
             for i in bad:
-                s, p = current.pop(i)
-                cur_occ.remove(s.key, i)
-                if not self._place_current(i, want[i], cats, sizes, goals, goal_occ, cur_occ, current, vis_points, rng):
-                    raise GenerationError(f"could not re-place a {want[i]} {cats[i].name}")
-        else:
-            raise GenerationError("visibility did not settle")
-        final = self._spec(cats, sizes, goals, current, want, start, provisional=False)
+                s, _p = d.current.pop(i)
+                d.cur_occ.remove(s.key, i)
+                if not self._place_current(d, i, d.want[i]):
+                    raise GenerationError(f"could not re-place a {d.want[i]} {d.cats[i].name}")
+        raise GenerationError("visibility did not settle")
+
+    def _final_spec(self, d: _Draft) -> EpisodeSpec:
+        """The finished episode, its tags recomputed from the placements and checked."""
+        sp = self.split
+        final = self._spec(d)
         t = final.tags
         if (t.n_visible, t.n_po, t.n_fo, t.n_swap_pairs, t.n_blocked) != (
                 sp.n_visible, sp.n_po, sp.n_fo, sp.n_swap_pairs, sp.n_blocked):
@@ -542,26 +613,30 @@ class _Attempt:
     def _agrees(kind: str, label: str) -> bool:
         return label == "visible" if kind == "visible" else label == "hidden"
 
-    def _place_current(self, i, kind, cats, sizes, goals, goal_occ, cur_occ, current, vis_points, rng) -> bool:
-        cat, size = cats[i], sizes[i]
-        goal_rec = goals[i][1].receptacle_id
+    def _place_current(self, d: _Draft, i: int, kind: str) -> bool:
+        """Put object i at a current place of class ``kind`` (not on its goal's receptacle):
+        its misplaced priors first, then any place of the class; False when none is free."""
+        cat, size = d.cats[i], d.sizes[i]
+        vis_points = d.vis_points
+        goal_receptacle = d.goals[i][1].receptacle_id
         enclosed = kind == "fo"
-        cands = [(s, w) for s, w in self._slots_for(cat.misplaced, enclosed=enclosed) if s.receptacle.id != goal_rec]
+        cands = [(s, w) for s, w in self._slots_for(cat.misplaced, enclosed=enclosed)
+                 if s.receptacle.id != goal_receptacle]
         if kind == "fo" and not cands:
             # nothing enclosed among its misplaced places: any closed receptacle of a room it is misplaced in
             rooms = {p.partition("|")[0] for p, _ in cat.misplaced}
-            cands = [(s, 1.0) for s in self.slots if s.surface.enclosed and s.receptacle.id != goal_rec
+            cands = [(s, 1.0) for s in self.slots if s.surface.enclosed and s.receptacle.id != goal_receptacle
                      and self.room_type[s.receptacle.room] in rooms]
         if kind == "fo" and not cands:
-            cands = [(s, 1.0) for s in self.slots if s.surface.enclosed and s.receptacle.id != goal_rec]
+            cands = [(s, 1.0) for s in self.slots if s.surface.enclosed and s.receptacle.id != goal_receptacle]
         # misplaced-prior places of the right class first, then (weight 0.05) any place of the class
         if kind == "visible":
             pref = [(s, w) for s, w in cands if s.key in vis_points]
-            other = [(s, 0.05) for s in self.slots if s.key in vis_points and s.receptacle.id != goal_rec]
+            other = [(s, 0.05) for s in self.slots if s.key in vis_points and s.receptacle.id != goal_receptacle]
         elif kind == "po":
             pref = [(s, w) for s, w in cands if s.key not in vis_points]
             other = [(s, 0.05) for s in self.slots if not s.surface.enclosed and s.key not in vis_points
-                     and s.receptacle.id != goal_rec]
+                     and s.receptacle.id != goal_receptacle]
         else:
             pref, other = cands, []
         seen = {s.key for s, _ in pref}
@@ -571,6 +646,7 @@ class _Attempt:
         # every commonsense place is tried before any other place: drawn together, the many
         # low-weight "anywhere" slots outweighed the few prior ones and half the unseen objects
         # ended up where no searcher could expect them
+        rng = self.rng
         for slot in _weighted_order(pref, rng) + _weighted_order(other, rng):
             pts = None
             if kind == "visible":
@@ -578,24 +654,25 @@ class _Attempt:
                 if pts is None:
                     continue
             for _ in range(2):
-                xy = self._sample_on(slot, size, [cur_occ, goal_occ], rng, pts)
+                xy = self._sample_on(slot, size, [d.cur_occ, d.goal_occ], rng, pts)
                 if xy is None:
                     break
-                current[i] = (slot, _placement(slot, size, *xy))
-                cur_occ.add(slot.key, i, footprint_rect(*xy, slot.receptacle.pose.yaw, size))
+                d.current[i] = (slot, _placement(slot, size, *xy))
+                d.cur_occ.add(slot.key, i, footprint_rect(*xy, slot.receptacle.pose.yaw, size))
                 return True
         return False
 
-    def _spec(self, cats, sizes, goals, current, want, start, provisional: bool) -> EpisodeSpec:
+    def _spec(self, d: _Draft) -> EpisodeSpec:
+        """The draft as an episode (every object placed), tags computed from the placements."""
+        cats = d.cats
         counts: dict[str, int] = {}
         objects = []
         for i in range(len(cats)):
             k = counts.get(cats[i].name, 0)
             counts[cats[i].name] = k + 1
-            slot, cur = current[i]
-            obs = want[i] if want[i] != "visible" or provisional else "visible"
-            objects.append(ObjectSpec(f"{cats[i].name}_{k}", cats[i].name, sizes[i], cats[i].mass_kg,
-                                      goals[i][1], cur, obs, slot.surface.enclosed))
+            slot, cur = d.current[i]
+            objects.append(ObjectSpec(f"{cats[i].name}_{k}", cats[i].name, d.sizes[i], cats[i].mass_kg,
+                                      d.goals[i][1], cur, d.want[i], slot.surface.enclosed))
         objects_t = tuple(objects)
         n_swap, n_blocked = collision_tags(objects_t)
         tags = EpisodeTags(len(objects_t), sum(o.observability == "visible" for o in objects_t),
@@ -603,7 +680,7 @@ class _Attempt:
                            sum(o.observability == "fo" for o in objects_t), n_swap, n_blocked)
         return EpisodeSpec(
             episode_id="pending", split=self.split.name, seed=self.seed, layout=self.layout,
-            receptacles=self.receptacles, objects=objects_t, agent_start=start, tags=tags,
+            receptacles=self.receptacles, objects=objects_t, agent_start=d.start, tags=tags,
             generator={"version": GENERATOR_VERSION, "visibility": f"geometric-two-sided@{self.split.visibility_px}px"})
 
 
@@ -614,8 +691,8 @@ def check_request(split: SplitConfig) -> None:
                               f"the split has {split.n_objects}")
     if split.n_fo:
         lay = generate_layout(0, LayoutConfig(n_rooms=split.n_rooms))
-        recs = furnish(lay, 0, LayoutConfig(n_rooms=split.n_rooms))
-        area = sum(4 * s.hx * s.hy for r in recs for s in r.surfaces if s.enclosed)
+        receptacles = furnish(lay, 0, LayoutConfig(n_rooms=split.n_rooms))
+        area = sum(4 * s.hx * s.hy for r in receptacles for s in r.surfaces if s.enclosed)
         capacity = int(area / 0.02)  # a small object with its gaps covers about 0.02 m^2
         if split.n_fo > capacity:
             raise GenerationError(f"{split.n_fo} F.O. objects exceed the closed-receptacle capacity "
