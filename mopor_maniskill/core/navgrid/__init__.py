@@ -34,16 +34,18 @@ Unreachable targets give ``inf`` distances or a :class:`PathResult` with a reaso
 
 Modules: :mod:`.grid` (``M2D``, ``Footprint``), :mod:`.raster` (rasterising shapes onto a grid
 frame), :mod:`.raycast` (cells a segment touches, line of sight), :mod:`.geodesics`
-(``Geodesics``, ``Approach``, ``PathResult``, ``GeodesicDistance``), :mod:`.errors`, and
+(``Geodesics``, ``Approach``, ``PathResult``, ``NoPathError``, ``GeodesicDistance``),
+:mod:`.errors` (``NavGridError``) and
 :mod:`.random_maps` (random obstacle maps for tests and benchmarks only; import it from there).
 """
 
-from .errors import NavGridError, NoPathError
+from .errors import NavGridError
 from .geodesics import (
     DEFAULT_MAX_SNAP_M,
     Approach,
     GeodesicDistance,
     Geodesics,
+    NoPathError,
     PathResult,
     distance_matrix,
 )

@@ -13,11 +13,11 @@ import scipy.sparse as sp
 from scipy import ndimage
 from scipy.sparse.csgraph import dijkstra
 
-from .errors import NavGridError, NoPathError
+from .errors import NavGridError
 from .grid import M2D
 from .raycast import LineOfSight, segment_cells, segments_clear
 
-__all__ = ["DEFAULT_MAX_SNAP_M", "Approach", "GeodesicDistance", "Geodesics", "PathResult",
+__all__ = ["DEFAULT_MAX_SNAP_M", "Approach", "GeodesicDistance", "Geodesics", "NoPathError", "PathResult",
            "distance_matrix"]
 
 DEFAULT_MAX_SNAP_M = 1.5
@@ -63,6 +63,14 @@ class PathResult:
     start: Approach
     goal: Approach
     reason: str = ""
+
+
+class NoPathError(RuntimeError):
+    """No collision-free path between two points; ``result`` says why."""
+
+    def __init__(self, result: PathResult):
+        super().__init__(result.reason)
+        self.result = result
 
 
 _DIAGONALS = ((1, 1), (1, -1), (-1, 1), (-1, -1))
