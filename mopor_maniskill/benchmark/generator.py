@@ -28,6 +28,7 @@ from ..core.layout import LayoutConfig, furnish, generate_layout
 from ..core.navgrid import M2D, Geodesics
 from ..core.object_catalog import OBJECT_CATEGORIES, ObjectCategory
 from ..core.placement import SurfaceOccupancy, SurfaceSlot, footprint_rect, surface_rect
+from ..core.status import ProblemCode
 from ..core.visibility import (
     VisibilityConfig,
     _project,
@@ -45,6 +46,9 @@ EYE_LEVEL_MARGIN_M = 0.15
 """Open surfaces higher than the camera minus this are never used for placements."""
 STAND_MARGIN_M = 0.25
 """Every object position needs reachable floor within ``REACH_M`` minus this."""
+RETRY_PROBLEM_CODES = frozenset({ProblemCode.UNREACHABLE, ProblemCode.START_NOT_FREE})
+"""Validation problems that drop an attempt (the next one is tried): whether the start and every
+place can be reached is only known once the map is built from the finished placements."""
 
 
 class GenerationError(ValueError):
@@ -704,7 +708,7 @@ def _check_reachable(spec: EpisodeSpec) -> None:
     placements are sampled on surfaces, the map is only known once they are)."""
     from .validate import check_episode  # validate builds the nav map; it does not import us
 
-    bad = [p.what for p in check_episode(spec, "attempt") if "not reachable" in p.what or "free floor" in p.what]
+    bad = [p.what for p in check_episode(spec, "attempt") if p.code in RETRY_PROBLEM_CODES]
     if bad:
         raise GenerationError(bad[0])
     # reachable also means within arm's reach: a free cell of the start's floor component close
