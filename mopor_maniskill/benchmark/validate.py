@@ -85,7 +85,7 @@ def check_physics(spec: EpisodeSpec, source: str, env=None, tolerance_m: float =
     """Objects must rest within ``tolerance_m`` after 1 s of physics, in both phases (simulator)."""
     import gymnasium as gym
 
-    import mopor_maniskill  # noqa: F401
+    import mopor_maniskill.tasks  # noqa: F401  (registers the env)
 
     own = env is None
     if own:
@@ -134,7 +134,7 @@ def validate_paths(paths, physics: bool = True) -> list[Problem]:
                 if env is None:
                     import gymnasium as gym
 
-                    import mopor_maniskill  # noqa: F401
+                    import mopor_maniskill.tasks  # noqa: F401  (registers the env)
                     env = gym.make("MoPOR-Rearrange-v1", episode=spec.to_dict(), obs_mode="state_dict")
                 problems += check_physics(spec, str(f), env)
     finally:

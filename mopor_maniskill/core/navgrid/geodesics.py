@@ -7,6 +7,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 import scipy.sparse as sp
@@ -14,8 +15,23 @@ from scipy import ndimage
 from scipy.sparse.csgraph import dijkstra
 
 from .errors import NavGridError
-from .grid import M2D
 from .raycast import LineOfSight, segment_cells, segments_clear
+
+
+@runtime_checkable
+class OccupancyGrid(Protocol):
+    """What geodesics read of a map (an :class:`~.grid.M2D`): its cells, free and inflated, and
+    the conversions between cells and world coordinates."""
+
+    resolution_m: float
+    free: np.ndarray
+    inflated: np.ndarray
+
+    def world_to_grid(self, xy): ...
+
+    def cell_to_world(self, rc): ...
+
+    def is_free(self, xy): ...
 
 __all__ = ["DEFAULT_MAX_SNAP_M", "Approach", "GeodesicDistance", "Geodesics", "NoPathError", "PathResult",
            "distance_matrix"]
@@ -87,12 +103,12 @@ class Geodesics:
     closer to the continuous optimum) while every segment stays collision-free.
     """
 
-    def __init__(self, grid: M2D, max_snap_m: float = DEFAULT_MAX_SNAP_M,
+    def __init__(self, grid: OccupancyGrid, max_snap_m: float = DEFAULT_MAX_SNAP_M,
                  corner_offset: float = 0.45):
         if not (0.0 <= corner_offset < 0.5):
             raise NavGridError(f"corner_offset must be in [0, 0.5), got {corner_offset}")
         self.corner_offset = float(corner_offset)
-        if not isinstance(grid, M2D):
+        if not isinstance(grid, OccupancyGrid):
             raise NavGridError(f"Geodesics needs an M2D, got {type(grid).__name__}")
         if not (max_snap_m >= 0):
             raise NavGridError(f"max_snap_m must be >= 0, got {max_snap_m}")
@@ -487,8 +503,8 @@ class GeodesicDistance:
     protocol (``mopor_maniskill.core.planning``). Results are cached per point pair;
     :meth:`precompute` fills the cache for a set of points with one search per source."""
 
-    def __init__(self, geodesics: Geodesics | M2D):
-        if isinstance(geodesics, M2D):
+    def __init__(self, geodesics: Geodesics | OccupancyGrid):
+        if isinstance(geodesics, OccupancyGrid) and not isinstance(geodesics, Geodesics):
             geodesics = geodesics.geodesics
         if not isinstance(geodesics, Geodesics):
             raise NavGridError(f"GeodesicDistance needs an M2D or Geodesics, got {type(geodesics).__name__}")
@@ -523,7 +539,7 @@ class GeodesicDistance:
         return d
 
 
-def distance_matrix(grid: M2D | Geodesics, points) -> np.ndarray:
+def distance_matrix(grid: OccupancyGrid | Geodesics, points) -> np.ndarray:
     """All-pairs geodesic distances (metres) between world points (N, 2) on ``grid``."""
-    g = grid.geodesics if isinstance(grid, M2D) else grid
+    g = grid if isinstance(grid, Geodesics) else grid.geodesics
     return g.distance_matrix(points)

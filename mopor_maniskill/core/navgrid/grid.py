@@ -15,11 +15,11 @@ from scipy import ndimage
 from ..episode import Layout, Pose2D
 from ..walls import wall_segments
 from .errors import NavGridError
+from .geodesics import Geodesics
 from .raster import Raster
 
 if TYPE_CHECKING:
     from ..episode import EpisodeSpec
-    from .geodesics import Geodesics
 
 __all__ = ["DEFAULT_AGENT_RADIUS_M", "DEFAULT_BAND_M", "DEFAULT_RESOLUTION_M", "M2D", "Footprint"]
 
@@ -155,8 +155,6 @@ class M2D:
     @cached_property
     def geodesics(self) -> Geodesics:
         """The map's shared :class:`Geodesics` (default settings), built on first use."""
-        from .geodesics import Geodesics  # geodesics builds on this module: import on use
-
         return Geodesics(self)
 
     def with_agent_radius(self, agent_radius_m: float) -> M2D:
