@@ -25,6 +25,8 @@ from mani_skill.sensors.camera import CameraConfig
 from mopor_maniskill.core.agent_model import CAMERA_FAR_M, CAMERA_FOV_RAD, CAMERA_NEAR_M
 
 CAMERA_UID = "head_camera"
+#: The agent's control modes; the first is ManiSkill's default when ``control_mode`` is not given.
+CONTROL_MODES = ("pd_base_vel", "pd_base_pos")
 MAX_LINEAR_SPEED = 1.0
 MAX_ANGULAR_SPEED = 2.0
 
@@ -46,6 +48,8 @@ class MoPORBase(BaseAgent):
     keyframes = {"rest": Keyframe(pose=sapien.Pose(), qpos=np.zeros(3))}  # noqa: RUF012
     camera_width = 128
     camera_height = 128
+    #: What ``gym.make(..., control_mode=...)`` accepts (the keys of the controller configs).
+    control_modes = CONTROL_MODES
 
     @property
     def _sensor_configs(self):

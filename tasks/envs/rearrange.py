@@ -20,6 +20,8 @@ from mopor_maniskill.core.episode import EpisodeSpec, EpisodeSpecError, load_epi
 
 from ..agents.mobile_base import MoPORBase
 from ..scene.apartment import ApartmentSceneBuilder, SegmentInfo, yaw_quat
+from .env_kwargs import EnvKwargError, check_env_kwargs
+from .render_backend import default_render_backend
 
 SUCCESS_THRESHOLD_M = 0.10
 PHASES = ("goal", "current")
@@ -51,6 +53,20 @@ class MoPORRearrangeEnv(BaseEnv):
 
     **Segmentation:** ``env.unwrapped.segment_table`` maps each segmentation id to a
     :class:`SegmentInfo` (kind object / receptacle / wall / floor / agent, id, category, room).
+
+    **Observations:** every mode in ``SUPPORTED_OBS_MODES`` and any ``+``-combination of camera
+    textures (``any_textures``). The state modes add ``extra/object_positions``, the objects'
+    centres in episode order: ``(1, n, 3)`` in ``state_dict``, flattened to ``(1, 3n)`` inside
+    the flat ``state`` vector (ManiSkill's default mode).
+
+    **Kwargs** (checked before the simulator starts; a bad one raises
+    :class:`~mopor_maniskill.tasks.envs.env_kwargs.EnvKwargError`, a ``ValueError`` naming it):
+    ``episode``, ``layout_seed`` (int >= 0), ``n_rooms`` (int >= 1), ``n_objects`` (1 to 79,
+    and no more than fit the default apartment), ``asset_tier`` (``primitive`` | ``real``),
+    ``camera_width`` / ``camera_height`` (int >= 1), ``robot_uids`` (``mopor_base``) and
+    ManiSkill's ``obs_mode``, ``control_mode`` (``pd_base_vel`` | ``pd_base_pos``),
+    ``num_envs`` (1). ``render_backend`` defaults to the GPU where SAPIEN finds CUDA, else the
+    CPU (:mod:`~mopor_maniskill.tasks.envs.render_backend`).
     """
 
     SUPPORTED_ROBOTS = ["mopor_base"]  # noqa: RUF012  (a list, as ManiSkill's BaseEnv declares it)
@@ -63,20 +79,22 @@ class MoPORRearrangeEnv(BaseEnv):
                  n_rooms: int = 4, n_objects: int = 12, asset_tier: str = "primitive",
                  camera_width: int = 128, camera_height: int = 128, robot_uids: str = "mopor_base",
                  **kwargs):
-        if asset_tier not in ("primitive", "real"):
-            raise ValueError(f"asset_tier must be 'primitive' or 'real', got {asset_tier!r}")
+        checked = check_env_kwargs(
+            layout_seed=layout_seed, n_rooms=n_rooms, n_objects=n_objects, asset_tier=asset_tier,
+            camera_width=camera_width, camera_height=camera_height, robot_uids=robot_uids,
+            supported_obs_modes=self.SUPPORTED_OBS_MODES, base_kwargs=kwargs)
         self.asset_tier = asset_tier
-        self._n_rooms = int(n_rooms)
-        self._n_objects = int(n_objects)
+        self._n_rooms = checked.n_rooms
+        self._n_objects = checked.n_objects
         if episode is not None:
             self._episode_mode = "fixed"
             self._spec = self._coerce_episode(episode)
-        elif layout_seed is not None:
+        elif checked.layout_seed is not None:
             self._episode_mode = "fixed"
-            self._spec = default_episode(int(layout_seed), n_rooms=self._n_rooms, n_objects=self._n_objects)
+            self._spec = self._default_episode(checked.layout_seed)
         else:
             self._episode_mode = "seed"
-            self._spec = default_episode(0, n_rooms=self._n_rooms, n_objects=self._n_objects)
+            self._spec = self._default_episode(0)
         self._phase = "current"
         self._held: str | None = None
         self.scene_builder: ApartmentSceneBuilder | None = None
@@ -90,12 +108,22 @@ class MoPORRearrangeEnv(BaseEnv):
         self._in_step = False
         self._last_sensor_obs: dict | None = None
         sensor_configs = dict(kwargs.pop("sensor_configs", {}) or {})
-        sensor_configs.setdefault("width", int(camera_width))
-        sensor_configs.setdefault("height", int(camera_height))
+        sensor_configs.setdefault("width", checked.camera_width)
+        sensor_configs.setdefault("height", checked.camera_height)
         kwargs.setdefault("sim_backend", "physx_cpu")
+        if "render_backend" not in kwargs:
+            kwargs["render_backend"] = default_render_backend()
         super().__init__(*args, robot_uids=robot_uids, sensor_configs=sensor_configs, **kwargs)
 
     # ------------------------------------------------------------------ episode handling
+    def _default_episode(self, seed: int) -> EpisodeSpec:
+        try:
+            return default_episode(seed, n_rooms=self._n_rooms, n_objects=self._n_objects)
+        except ValueError as e:  # too many objects for the apartment's free surfaces
+            raise EnvKwargError(
+                "n_objects", self._n_objects, f"at most what fits the {self._n_rooms}-room default apartment "
+                "(fewer objects or more rooms)", detail=f"default episode of seed {seed}: {e}") from e
+
     @staticmethod
     def _coerce_episode(episode) -> EpisodeSpec:
         if isinstance(episode, EpisodeSpec):
@@ -127,7 +155,7 @@ class MoPORRearrangeEnv(BaseEnv):
         elif self._episode_mode == "seed" and seed is not None and getattr(self, "_reconfig_counter", None) is not None:
             s = int(seed[0] if isinstance(seed, (list, tuple, np.ndarray)) else seed)
             if s != self._spec.seed:
-                new_spec = default_episode(s, n_rooms=self._n_rooms, n_objects=self._n_objects)
+                new_spec = self._default_episode(s)
         if new_spec is not None and new_spec != self._spec:
             self._spec = new_spec
             options["reconfigure"] = True
@@ -330,8 +358,11 @@ class MoPORRearrangeEnv(BaseEnv):
     def _get_obs_extra(self, info: dict):
         q = self.agent.robot.get_qpos()[:, :3]
         obs = {"base_pose": q, "holding": torch.tensor([[self._held is not None]], dtype=torch.bool)}
-        if "state" in self.obs_mode:
-            obs["object_positions"] = torch.stack([a.pose.p[0] for a in self.scene_builder.objects.values()])[None]
+        if self.obs_mode_struct.use_state:
+            objs = list(self.scene_builder.objects.values())
+            pos = torch.stack([a.pose.p[0] for a in objs])[None] if objs else torch.zeros((1, 0, 3))
+            # the flat "state" modes hstack every extra: (1, n, 3) -> (1, 3n), objects in spec order
+            obs["object_positions"] = pos.reshape(1, -1) if self.obs_mode_struct.state else pos
         return obs
 
     def compute_dense_reward(self, obs: Any, action: torch.Tensor, info: dict):

@@ -4,11 +4,11 @@ import json
 import math
 
 import gymnasium as gym
+import mopor_maniskill.tasks  # noqa: F401  (registers the env)
 import numpy as np
 import pytest
 import torch
 
-import mopor_maniskill  # noqa: F401  (registers the env)
 from mopor_maniskill.core.default_episode import default_episode
 from mopor_maniskill.core.episode import EpisodeSpecError
 
