@@ -15,8 +15,8 @@ import pytest
 from mopor_maniskill.benchmark.generator import generate_episode
 from mopor_maniskill.core.planning import PickPlace, Search
 from mopor_maniskill.eval.driver import EvalRun, EvalRunError, run_eval
-from mopor_maniskill.eval.rows import COLUMNS
 from mopor_maniskill.eval.episode_task import make_env
+from mopor_maniskill.eval.rows import COLUMNS
 from mopor_maniskill.eval.runner import EpisodeRunner
 from mopor_maniskill.eval.task import EvalConfig
 from mopor_maniskill.skills.scene import object_yaw

@@ -14,6 +14,7 @@ from mopor_maniskill.core.agent_model import AGENT_RADIUS_M
 from mopor_maniskill.core.default_episode import default_episode
 from mopor_maniskill.core.walls import wall_segments
 from mopor_maniskill.skills import motion
+from mopor_maniskill.skills.carry import find_buffer
 from mopor_maniskill.skills.primitives import (
     SkillContext,
     look,
@@ -23,7 +24,6 @@ from mopor_maniskill.skills.primitives import (
     place,
 )
 from mopor_maniskill.skills.scene import open_stand_distance, support_of
-from mopor_maniskill.skills.carry import find_buffer
 
 pytestmark = pytest.mark.sim
 
@@ -221,8 +221,8 @@ def test_a_place_into_a_fridge_does_not_drive_into_its_open_door():
     # with the goal lay past the open door, the drive there pushed the door shut, and six carries
     # of a banana and a plum ended "target is inside closed ..."
     from mopor_maniskill.benchmark.generator import generate_episode
-    from mopor_maniskill.skills.scene import is_enclosure_open
     from mopor_maniskill.skills.carry import navigate_to_place
+    from mopor_maniskill.skills.scene import is_enclosure_open
 
     spec = generate_episode("multi-10-fo", 37, 5)
     e = gym.make("MoPOR-Rearrange-v1", episode=spec.to_dict(), obs_mode="rgb+depth+segmentation",
