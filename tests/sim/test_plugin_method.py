@@ -24,7 +24,7 @@ def test_a_method_named_as_module_attribute_runs_through_mopor_eval(tmp_path):
     cmd = [sys.executable, "-m", "mopor_maniskill.cli", "eval", "--methods", "nearest_search:NEAREST",
            "--split", "single-room-5", "--episodes", "1", "--seed", "3", "--workers", "1", "--no-progress",
            "--out", str(out)]
-    p = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
+    p = subprocess.run(cmd, check=False, env=env, capture_output=True, text=True, timeout=900)
     assert p.returncode == 0, p.stderr[-2000:]
     rows = list(csv.DictReader((out / "episodes.csv").open()))
     assert [r["method"] for r in rows] == ["nearest_search:NEAREST"]
@@ -34,7 +34,7 @@ def test_a_method_named_as_module_attribute_runs_through_mopor_eval(tmp_path):
 def test_an_unknown_plugin_is_one_clear_error(tmp_path):
     cmd = [sys.executable, "-m", "mopor_maniskill.cli", "eval", "--methods", "no_such_module:X",
            "--out", str(tmp_path / "x")]
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    p = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=300)
     assert p.returncode == 2
     assert "no_such_module" in p.stderr and "Traceback" not in p.stderr
     assert not (tmp_path / "x").exists()
