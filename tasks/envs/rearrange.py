@@ -21,7 +21,7 @@ from mopor_maniskill.core.episode import EpisodeSpec, EpisodeSpecError, load_epi
 from ..agents.mobile_base import MoPORBase
 from ..scene.apartment import ApartmentSceneBuilder, SegmentInfo, yaw_quat
 from .env_kwargs import EnvKwargError, check_env_kwargs
-from .render_backend import default_render_backend
+from .render_backend import default_render_backend, keep_renderer_warm
 
 SUCCESS_THRESHOLD_M = 0.10
 PHASES = ("goal", "current")
@@ -114,6 +114,7 @@ class MoPORRearrangeEnv(BaseEnv):
         if "render_backend" not in kwargs:
             kwargs["render_backend"] = default_render_backend()
         super().__init__(*args, robot_uids=robot_uids, sensor_configs=sensor_configs, **kwargs)
+        keep_renderer_warm(self._render_device)
 
     # ------------------------------------------------------------------ episode handling
     def _default_episode(self, seed: int) -> EpisodeSpec:

@@ -5,11 +5,12 @@ CPUGymWrapper, batched tensors without it), NaN actions raise ``ValueError``, se
 repeat, ``get_state_dict``/``set_state_dict`` restores the observation, and a machine without
 CUDA renders on the CPU without ManiSkill warning that rendering might be disabled.
 Small camera, a 2-room 3-object episode and a few steps, so each test takes about a second
-once the renderer has started.
+once the renderer has started (the env keeps it warm between envs).
 """
 
 from __future__ import annotations
 
+import gc
 import logging
 
 import gymnasium as gym
@@ -21,6 +22,7 @@ from mani_skill.utils.logging_utils import logger as mani_skill_logger
 from mani_skill.utils.wrappers.gymnasium import CPUGymWrapper
 from mopor_maniskill.tasks.agents.mobile_base import CONTROL_MODES
 from mopor_maniskill.tasks.envs.rearrange import MoPORRearrangeEnv
+from mopor_maniskill.tasks.envs.render_backend import warm_render_devices
 
 from mopor_maniskill.core.default_episode import default_episode
 
@@ -196,6 +198,18 @@ def test_default_render_device_renders_without_warning(spec, capfd):
         mani_skill_logger.removeHandler(handler)
     assert [r.getMessage() for r in handler.records] == []
     assert "WARNING" not in capfd.readouterr().err
+
+
+def test_renderer_stays_warm_after_the_env_is_closed(spec):
+    """The next env must not recompile the shaders (tens of seconds on lavapipe): a RenderSystem
+    on the env's device outlives the env."""
+    env = _make(spec, obs_mode="rgb")
+    device = repr(env.unwrapped._render_device)
+    env.reset(seed=0)
+    env.close()
+    del env
+    gc.collect()
+    assert device in warm_render_devices()
 
 
 def test_explicit_render_backend_is_kept(spec):
