@@ -32,10 +32,11 @@ def default_render_backend() -> str:
 
 
 # One idle RenderSystem per render device, held for the life of the process. SAPIEN frees its
-# renderer, and with it the shader pipelines compiled for the first picture (7 s on a quiet
+# renderer, and with it the shader pipelines compiled for the first picture (seconds on a quiet
 # 2-core machine with lavapipe, 30-50 s on a busy one), when the last RenderSystem goes; so
 # without this every env made after the previous one was closed (one env per episode) pays
-# that again. Dropped before a fork: a child must not inherit a live Vulkan renderer.
+# that again. Dropped before a fork, so a forked child inherits no more renderer than it did
+# without this (a child forked after the parent rendered hangs either way: use "spawn").
 _WARM: dict[str, sapien.render.RenderSystem] = {}
 
 
