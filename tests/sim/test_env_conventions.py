@@ -53,12 +53,19 @@ def _leaves(tree):
 
 
 def _assert_obs_equal(a, b):
+    """Images, depth and segmentation exactly; float state (poses, camera matrices) to 1e-6: a pose
+    restored through set_state_dict may differ from the stepped one in the last bits."""
     if isinstance(a, dict):
         assert a.keys() == b.keys()
         for k in a:
             _assert_obs_equal(a[k], b[k])
+        return
+    a = a.cpu().numpy() if torch.is_tensor(a) else np.asarray(a)
+    b = b.cpu().numpy() if torch.is_tensor(b) else np.asarray(b)
+    if np.issubdtype(a.dtype, np.floating):
+        assert a.shape == b.shape and np.allclose(a, b, rtol=0, atol=1e-6)
     else:
-        assert torch.equal(a, b) if torch.is_tensor(a) else np.array_equal(a, b)
+        assert np.array_equal(a, b)
 
 
 def _object_positions(env) -> np.ndarray:
