@@ -24,6 +24,7 @@ import tyro
 from mopor_maniskill.eval.driver import EvalRun, EvalRunError, finalize, run_eval
 from mopor_maniskill.eval.merge import merge_runs
 from mopor_maniskill.eval.methods import MethodError, get_method, method_names
+from mopor_maniskill.eval.searchers import make_searcher
 from mopor_maniskill.eval.shards import parse_shard
 from mopor_maniskill.eval.summary import summarize
 from mopor_maniskill.eval.task import EvalConfig
@@ -84,7 +85,7 @@ def _eval(argv: list[str]) -> int:
     args = tyro.cli(EvalArgs, args=argv, prog="mopor eval")
     for m in args.methods:  # registered names, or module:ATTRIBUTE naming a Method
         try:
-            get_method(m)
+            make_searcher(get_method(m).search)
         except MethodError as exc:
             print(f"mopor eval: --methods: {exc}", file=sys.stderr)
             return 2

@@ -18,6 +18,7 @@ from .backends import check_backend, run_tasks
 from .methods import get_method
 from .results import ResultsWriter, fill_oracle_ttl, finished_keys, read_rows, rewrite
 from .rows import EpisodeRow
+from .searchers import make_searcher
 from .shards import shard_items
 from .summary import (
     git_sha,
@@ -58,8 +59,8 @@ class EvalRun:
 def build_tasks(run: EvalRun, git_sha: str = "") -> list[EvalTask]:
     """Every (split, episode index, method) of the run, in that order, then this shard's part."""
 
-    for m in run.methods:
-        get_method(m)  # unknown names fail before any work starts
+    for m in run.methods:  # unknown methods and search strategies fail before any work starts
+        make_searcher(get_method(m).search)
     if run.episodes < 1:
         raise EvalRunError(f"episodes must be >= 1, got {run.episodes}")
     for s in run.splits:
