@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import time
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
@@ -79,16 +80,17 @@ class SearchStrategy(Protocol):
     def look(self, episode, action: Search) -> SearchLook: ...
 
 
-class ReceptacleSearch:
-    """Base of the strategies that search one receptacle at a time; subclasses :meth:`rank`."""
+class ReceptacleSearch(ABC):
+    """Base of the strategies that search one receptacle at a time; subclasses give :meth:`rank`."""
 
     full_knowledge = False
 
     def start(self, episode) -> None:
         pass
 
+    @abstractmethod
     def rank(self, episode, oid: str, left: list[str]) -> list[tuple[str, float]]:
-        raise NotImplementedError
+        """(receptacle id, score) for the receptacles ``left`` to search for ``oid``, best first."""
 
     def candidates(self, episode, oid: str) -> tuple[tuple[str, float], ...]:
         left = episode.searches.left_for(oid, [r.receptacle_id for r in episode.receptacles])
@@ -119,8 +121,7 @@ class ReceptacleSearch:
 class UODMSearch(ReceptacleSearch):
     """Receptacles by UODM's score for the object's label, best first."""
 
-    def __init__(self, model=None):
-        self._model = model
+    def __init__(self):
         self.scores: dict[str, dict[str, float]] = {}
 
     def start(self, episode) -> None:
@@ -136,7 +137,7 @@ class UODMSearch(ReceptacleSearch):
         cands = [ReceptacleCandidate(room_type.get(r.room, r.room), r.category, r.receptacle_id)
                  for r in episode.receptacles]
         if cands:
-            for label, ranked in zip(labels, shared_uodm(self._model).rank_receptacles_batch(labels, cands)):
+            for label, ranked in zip(labels, shared_uodm().rank_receptacles_batch(labels, cands)):
                 self.scores[label] = dict(ranked)
         episode.outcome.planning_s += time.perf_counter() - t
 
@@ -168,12 +169,14 @@ class FullKnowledge(RandomSearch):
     full_knowledge = True
 
 
-class CoverageSearch(ReceptacleSearch):
+class CoverageSearch:
     """Explore before rearranging: while any object is unseen, the step is the next viewpoint of
     a greedy tour (room centres, then a stand in front of every receptacle, reachable ones only),
     where the agent looks around without opening anything. The world model knows only
     receptacles, so the next viewpoint stands in as the receptacle nearest to it, placed at the
     viewpoint."""
+
+    full_knowledge = False
 
     def __init__(self):
         self.viewpoints: list[tuple[float, float]] = []
@@ -247,11 +250,9 @@ def greedy_tour(d: np.ndarray) -> list[int]:
 _UODM = None
 
 
-def shared_uodm(model=None):
-    """The shipped UODM, loaded once per process (``model`` overrides it)."""
+def shared_uodm():
+    """The shipped UODM, loaded once per process."""
     global _UODM
-    if model is not None:
-        return model
     if _UODM is None:
         from mopor_maniskill.policies.uodm import UODM
 
