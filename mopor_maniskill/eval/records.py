@@ -72,7 +72,6 @@ class EpisodeOutcome:
 
     success: bool = False
     num_misplaced: int = -1
-    n_unseen_start: int = 0
     exploration_m: float = 0.0
     perception_s: float = 0.0
     planning_s: float = 0.0
@@ -87,6 +86,10 @@ class EpisodeOutcome:
     steps: list[StepRecord] = field(default_factory=list)
 
     # ----------------------------------------------------------- metric inputs, from the steps
+    @property
+    def n_unseen_start(self) -> int:
+        return len(self.unseen_start)
+
     @property
     def n_steps(self) -> int:
         return len(self.steps)

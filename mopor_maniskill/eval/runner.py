@@ -166,7 +166,6 @@ class EpisodeRunner:
         else:
             self.wm = wm
             self.observe()
-        self.outcome.n_unseen_start = len(self.wm.unseen)
         self.outcome.unseen_start = frozenset(o.object_id for o in self.wm.unseen)
         self.search.start(self)
         return self.wm
@@ -178,7 +177,7 @@ class EpisodeRunner:
         self.wm = not_done_while_missed(self.wm.with_observations(entries, self.pose()), self.carries.missed_goal)
         return self.wm
 
-    # ------------------------------------------------------------------ lines 3-14
+    # ------------------------------------------------------------------ lines 3-14 (3: finished)
     @property
     def finished(self) -> bool:
         """Every object done or given up, the step limit reached, or the base stuck."""
@@ -249,7 +248,7 @@ class EpisodeRunner:
             self._planner.reset(self.seed)
         return self._planner
 
-    # ------------------------------------------------------------------ lines 15-26
+    # ------------------------------------------------------------------ lines 15-25
     def execute(self, decision: Decision) -> StepRecord:
         """Algorithm 1 lines 15-25: run the chosen action with the skills, update the world model."""
         a = decision.action
