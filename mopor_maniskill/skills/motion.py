@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MotionResult", "base_pose", "drive_along", "hold", "turn_to"]
+__all__ = ["MotionResult", "base_pose", "drive_along", "hold", "step_base", "turn_to"]
 
 
 @dataclass(frozen=True)
@@ -29,15 +29,24 @@ class MotionResult:
 
 def base_pose(env) -> np.ndarray:
     """(x, y, yaw) of the agent base."""
-    return env.unwrapped.agent.robot.get_qpos()[0, :3].cpu().numpy().astype(float)
+    u = env.unwrapped
+    fast = getattr(u, "base_pose2d", None)
+    if fast is not None:
+        return fast()
+    return u.agent.robot.get_qpos()[0, :3].cpu().numpy().astype(float)
 
 
 def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
-def _step(env, target: np.ndarray):
-    return env.step(target.astype(np.float32))
+def step_base(env, target: np.ndarray):
+    """One control step toward the base target; the step's observation, or None where the env
+    took the lean skill step (no observation: the env does not render on every step then)."""
+    lean = getattr(env.unwrapped, "step_base", None)
+    if lean is not None and lean(target):
+        return None
+    return env.step(target.astype(np.float32))[0]
 
 
 def drive_along(env, waypoints: Sequence[Sequence[float]], speed_m_s: float = 1.0, turn_rad_s: float = 2.0,
@@ -67,7 +76,7 @@ def drive_along(env, waypoints: Sequence[Sequence[float]], speed_m_s: float = 1.
                 if abs(dyaw) < math.radians(60):
                     move = min(dist, speed_m_s * dt)
                     target[:2] = target[:2] + delta / dist * move
-            obs, *_ = _step(env, target)
+            obs = step_base(env, target)
             steps += 1
             p = base_pose(env)
             travelled += float(np.linalg.norm(p[:2] - last))
@@ -92,7 +101,7 @@ def turn_to(env, yaw: float, turn_rad_s: float = 2.0, max_steps: int = 200,
     while steps < max_steps:
         dyaw = _wrap(yaw - target[2])
         target[2] += float(np.clip(dyaw, -turn_rad_s * dt, turn_rad_s * dt))
-        obs, *_ = _step(env, target)
+        obs = step_base(env, target)
         steps += 1
         if on_step is not None:
             on_step(obs)
@@ -107,7 +116,7 @@ def hold(env, steps: int, on_step: Callable[[object], None] | None = None):
     target = base_pose(env)
     obs = None
     for _ in range(steps):
-        obs, *_ = _step(env, target)
+        obs = step_base(env, target)
         if on_step is not None:
             on_step(obs)
     return obs

@@ -368,7 +368,7 @@ def _drive_joints(ctx: SkillContext, t: ViewTracker, rid: str, names: Sequence[s
     prev = u.receptacle_qpos(rid)[idx]
     still = 0
     for k in range(max_steps):
-        obs, *_ = ctx.env.step(target.astype(np.float32))
+        obs = motion.step_base(ctx.env, target)
         t.on_step(obs)
         q = u.receptacle_qpos(rid)[idx]
         still = still + 1 if np.all(np.abs(q - prev) <= 2e-3 * span) else 0

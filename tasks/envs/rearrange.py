@@ -170,6 +170,44 @@ class MoPORRearrangeEnv(BaseEnv):
         finally:
             self._in_step = False
 
+    def step_base(self, target) -> bool:
+        """One control step toward the absolute base target ``(x, y, yaw)``, for the scripted skills.
+
+        On the CPU sim in ``pd_base_pos`` with ``render_sensors_on_step`` off this runs exactly
+        the physics of ``step(target)`` (the same drive targets, substeps and hooks) but skips
+        what the skills never read: the observation, ``evaluate()`` and the reward, which cost
+        more than the physics itself (docs/timing.md). Returns False, having done nothing, where
+        that path does not apply (GPU sim, another control mode, rendering every step); the
+        caller then calls :meth:`step`.
+        """
+        if self.gpu_sim_enabled or self.render_sensors_on_step or self.control_mode != "pd_base_pos":
+            return False
+        action = np.asarray(target, dtype=np.float32).reshape(-1)
+        if np.isnan(action).any():
+            raise ValueError(f"base target must not be NaN, got {action}")
+        base = self.agent.controller.controllers["base"]
+        if base.config.use_delta or base.config.interpolate:
+            return False
+        base._step = 0
+        base._target_qpos = torch.from_numpy(action[None].copy())
+        for joint, value in zip(base.joints, action, strict=True):
+            joint._objs[0].drive_target = np.array([value], dtype=np.float32)
+        self._before_control_step()
+        for _ in range(self._sim_steps_per_control):
+            self.agent.before_simulation_step()
+            self._before_simulation_step()
+            self.scene.step()
+            self._after_simulation_step()
+        self._after_control_step()
+        self._elapsed_steps += 1
+        return True
+
+    def base_pose2d(self) -> np.ndarray:
+        """(x, y, yaw) of the base as float64, read straight from the CPU sim where it can be."""
+        if not self.gpu_sim_enabled:
+            return np.asarray(self.agent.robot._objs[0].qpos[:3], dtype=float)
+        return self.agent.robot.get_qpos()[0, :3].cpu().numpy().astype(float)
+
     # ------------------------------------------------------------------ ManiSkill hooks
     def _get_obs_with_sensor_data(self, info: dict, apply_texture_transforms: bool = True) -> dict:
         if self._in_step and not self.render_sensors_on_step and self._last_sensor_obs is not None:
@@ -262,7 +300,12 @@ class MoPORRearrangeEnv(BaseEnv):
         if self._held is None:
             return
         actor = self.scene_builder.objects[self._held]
-        actor.set_pose(self.agent.hold_link.pose)
+        if self.gpu_sim_enabled:
+            actor.set_pose(self.agent.hold_link.pose)
+            return
+        # CPU sim: the same float32 pose copied entity to entity (six times per control step)
+        link_pose = self.agent.hold_link._objs[0].entity_pose
+        actor._objs[0].pose = sapien.Pose(link_pose.p, link_pose.q)
 
     # ------------------------------------------------------------------ articulation helpers
     def set_receptacle_open(self, receptacle_id: str, fraction: float, joint: str | None = None) -> None:
