@@ -40,6 +40,7 @@ DEFAULT_MAX_SNAP_M = 1.5
 
 _EDGE_EPS = 1e-6     # cells; free query points are nudged this far inside their own cell
 _PAIR_CHUNK = 1 << 21  # candidate point pairs per visibility chunk (memory bound)
+_CORNER_ROWS_KEPT = 20000  # query points whose corner edges a Geodesics keeps (then starts over)
 
 
 @dataclass(frozen=True)
@@ -116,6 +117,7 @@ class Geodesics:
         self.max_snap_m = float(max_snap_m)
         self._blocked = grid.inflated
         self._los = LineOfSight(self._blocked)
+        self._corner_rows: dict[tuple[float, float, int], tuple[np.ndarray, np.ndarray]] = {}
 
     # -------------------------------------------------------------- components and corners
     @cached_property
@@ -267,8 +269,7 @@ class Geodesics:
         src, dst, wt = [ci, cj], [cj, ci], [cw, cw]
         qi = np.flatnonzero(ok)
         if k and len(qi):
-            pi, kk, w_ = self._visible_pairs(q[qi], comp[qi], None, rc, lab_c, bit)
-            pi = qi[pi]
+            pi, kk, w_ = self._corners_seen(q, comp, qi, rc, lab_c, bit)
             src += [k + pi, kk]
             dst += [kk, k + n + pi]
             wt += [w_, w_]
@@ -286,6 +287,28 @@ class Geodesics:
         w_all = np.maximum(np.concatenate(wt), 1e-9) * self.grid.resolution_m
         m = sp.csr_matrix((w_all, (s, d)), shape=(k + 2 * n, k + 2 * n))
         return m, k, q
+
+    def _corners_seen(self, q, comp, qi, rc, lab_c, bit):
+        """The query-to-corner edges of the points ``q[qi]``: (point index, corner, length in
+        cells), ordered by point then corner as one :meth:`_visible_pairs` call orders them.
+        Each point's edges are computed once and kept (the same stands, objects and goals are
+        queried again and again in an episode); every segment's test is independent of the
+        others, so a kept row is exactly the row a fresh call would give."""
+        cache = self._corner_rows
+        missing = [i for i in qi if (q[i, 0], q[i, 1], comp[i]) not in cache]
+        if missing:
+            m = np.asarray(missing, dtype=np.int64)
+            pi, kk, w_ = self._visible_pairs(q[m], comp[m], None, rc, lab_c, bit)
+            if len(cache) + len(m) > _CORNER_ROWS_KEPT:
+                cache.clear()
+            cuts = np.searchsorted(pi, np.arange(len(m) + 1))
+            for r, i in enumerate(missing):
+                cache[(q[i, 0], q[i, 1], comp[i])] = (kk[cuts[r]:cuts[r + 1]], w_[cuts[r]:cuts[r + 1]])
+        rows = [cache[(q[i, 0], q[i, 1], comp[i])] for i in qi]
+        pi = np.concatenate([np.full(len(r[0]), i, dtype=np.int64) for i, r in zip(qi, rows, strict=True)])
+        kk = np.concatenate([r[0] for r in rows])
+        w_ = np.concatenate([r[1] for r in rows])
+        return pi, kk, w_
 
     # -------------------------------------------------------------- queries
     def distance_matrix(self, points) -> np.ndarray:

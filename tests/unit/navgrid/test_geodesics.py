@@ -379,3 +379,21 @@ def test_every_distance_query_agrees_with_the_path_beside_a_one_cell_strip():
     assert geo.pairwise(pts[:1], pts[1:])[0, 0] == pytest.approx(length)
     assert geo.pairwise(pts[1:], pts[:1])[0, 0] == pytest.approx(length)
     assert geo.distances_from(here, pts[1:])[0] == pytest.approx(length)
+
+
+def test_kept_corner_edges_answer_exactly_as_a_fresh_map(partition_map):
+    """A Geodesics keeps each query point's corner edges between queries; the answers of a
+    map that has seen the points before are bit-identical to those of a fresh one."""
+    grid = partition_map.grid
+    rng = np.random.default_rng(5)
+    pts = free_points(grid, 12, rng)
+    warm = Geodesics(grid)
+    for _ in range(3):  # the same points again and again, in other groupings
+        sub = pts[rng.permutation(len(pts))[:7]]
+        fresh = Geodesics(grid)
+        np.testing.assert_array_equal(warm.distance_matrix(sub), fresh.distance_matrix(sub))
+        np.testing.assert_array_equal(warm.pairwise(sub[:3], pts), Geodesics(grid).pairwise(sub[:3], pts))
+        a, b = warm.path(sub[0], sub[1]), Geodesics(grid).path(sub[0], sub[1])
+        np.testing.assert_array_equal(a.waypoints, b.waypoints)
+        assert a.length_m == b.length_m
+    assert len(warm._corner_rows) == len(pts)
