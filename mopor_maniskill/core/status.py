@@ -13,7 +13,7 @@ from __future__ import annotations
 import re
 from enum import Enum
 
-__all__ = ["EpisodeFailure", "ProblemCode", "SkillStatus", "failure_codes", "tagged"]
+__all__ = ["EpisodeFailure", "OutputProblem", "ProblemCode", "SkillStatus", "failure_codes", "tagged"]
 
 
 class SkillStatus(str, Enum):
@@ -79,6 +79,23 @@ class ProblemCode(str, Enum):
     """A room, receptacle or object cannot be reached from the agent start."""
     UNSTABLE = "unstable"
     """An object moved when physics ran (it does not rest where it was put)."""
+
+
+class OutputProblem(str, Enum):
+    """Why a command refuses an output path before doing any work
+    (:class:`~mopor_maniskill.core.output_paths.OutputPathError`)."""
+
+    IS_DIRECTORY = "is_directory"
+    """A file is to be written where a directory already is."""
+    NOT_A_DIRECTORY = "not_a_directory"
+    """A folder is to be written where a file (or something else) already is."""
+    PARENT_NOT_DIRECTORY = "parent_not_directory"
+    """A folder above the path is a file: nothing can be made beneath it."""
+    NOT_WRITABLE = "not_writable"
+    """The nearest existing folder above the path cannot be written by this user."""
+    SHIPPED = "shipped"
+    """The path is a tracked file shipped with the project (trained weights) and the command was
+    not told explicitly to replace it."""
 
 
 _TAG = re.compile(r"\[([a-z_]+)\]")
