@@ -14,6 +14,7 @@ Typical use by a planner::
 from .data import UODMDataError, read_amt, read_pairs
 from .encoder import (
     DEFAULT_ENCODER,
+    EmbeddingCacheWarning,
     EncoderError,
     TextEncoder,
     default_cache_dir,
@@ -33,6 +34,7 @@ __all__ = [
     "DEFAULT_ENCODER",
     "SHIPPED_WEIGHTS",
     "UODM",
+    "EmbeddingCacheWarning",
     "EncoderError",
     "PairScores",
     "ReceptacleCandidate",
