@@ -21,6 +21,9 @@ import numpy as np
 import torch
 import tyro
 
+from mopor_maniskill.core.output_paths import OutputPathError, check_output_file
+
+from .checkpoint import CheckpointError
 from .generator import FULL, PARTIAL, random_mdp
 from .mdp import run_episode
 from .oracle import oracle_solution
@@ -51,10 +54,39 @@ class BenchArgs:
     """CSV path (default: print only)."""
 
 
-def bench(args: BenchArgs, log=print) -> list[dict]:
+class BenchArgsError(ValueError):
+    """An option of ``mopor planner bench`` out of range; ``option`` names it (key on that)."""
+
+    def __init__(self, option: str, value, allowed: str):
+        self.option = option
+        self.value = value
+        super().__init__(f"{option} {value!r} is not allowed: {allowed}")
+
+
+def check_bench_args(args: BenchArgs) -> None:
+    """Refuse bad options before any instance is solved: :class:`BenchArgsError`,
+    :class:`~.checkpoint.CheckpointError` (the DSG-CQL checkpoint of a chosen ``dsg-cql*``
+    method is loaded once here) or :class:`~mopor_maniskill.core.output_paths.OutputPathError`."""
     unknown = [m for m in args.methods if m not in planner_names()]
     if unknown:
-        raise ValueError(f"unknown methods {unknown}; known: {planner_names()}")
+        raise BenchArgsError("--methods", unknown, f"known planners: {planner_names()}")
+    if not args.methods:
+        raise BenchArgsError("--methods", args.methods, "at least one planner")
+    if not args.objects or min(args.objects) < 1:
+        raise BenchArgsError("--objects", args.objects, "one or more numbers of objects, each >= 1")
+    if args.episodes < 1:
+        raise BenchArgsError("--episodes", args.episodes, "it must be >= 1")
+    if not args.oracle_time_limit_s > 0:
+        raise BenchArgsError("--oracle-time-limit-s", args.oracle_time_limit_s, "it must be > 0")
+    if args.out is not None:
+        check_output_file(args.out, "--out")
+    for m in args.methods:  # builds each planner once: a bad checkpoint fails here, not mid-run
+        if m != "oracle":
+            make_planner(m, checkpoint=args.checkpoint)
+
+
+def bench(args: BenchArgs, log=print) -> list[dict]:
+    check_bench_args(args)
     cfg = FULL if args.observability == "full" else PARTIAL
     rows = []
     for n in args.objects:
@@ -118,6 +150,11 @@ def write_csv(rows: list[dict], path: Path) -> Path:
 def main(argv: list[str]) -> int:
     torch.set_num_threads(1)
     args = tyro.cli(BenchArgs, args=argv, prog="mopor planner bench")
+    try:
+        check_bench_args(args)
+    except (BenchArgsError, CheckpointError, OutputPathError) as exc:
+        print(f"mopor planner bench: {exc}", file=sys.stderr)
+        return 2
     rows = bench(args, log=lambda s: print(s, flush=True))
     if args.out is not None:
         print(f"wrote {write_csv(rows, args.out)}", file=sys.stderr)

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import pickle
+import warnings
 from pathlib import Path
 
 import torch
+
+from mopor_maniskill.core.output_paths import atomic_write_with
 
 from .dsg import EDGE_FEATURES, NODE_FEATURES
 from .gnn import DSGQNet, QNetConfig
@@ -20,14 +23,13 @@ class CheckpointError(ValueError):
 
 
 def save_checkpoint(net: DSGQNet, path: str | Path, meta: dict | None = None) -> Path:
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    torch.save({
+    """Write the checkpoint atomically: an interrupted save leaves the old file (or none)."""
+    blob = {
         "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
         "node_features": list(NODE_FEATURES), "edge_features": list(EDGE_FEATURES),
         "config": net.config_dict(), "state_dict": net.state_dict(), "meta": meta or {},
-    }, p)
-    return p
+    }
+    return atomic_write_with(path, lambda tmp: torch.save(blob, tmp))
 
 
 def load_checkpoint(path: str | Path | None = None) -> tuple[DSGQNet, dict]:
@@ -37,9 +39,15 @@ def load_checkpoint(path: str | Path | None = None) -> tuple[DSGQNet, dict]:
     if not p.is_file():
         raise CheckpointError(f"{p}: no such checkpoint file (train one with 'mopor planner train')")
     try:
-        ck = torch.load(p, map_location="cpu", weights_only=True)
-    except (RuntimeError, EOFError, OSError, ValueError, pickle.UnpicklingError) as exc:
-        raise CheckpointError(f"{p}: not a readable torch checkpoint ({type(exc).__name__}: {exc})") from None
+        with warnings.catch_warnings():  # torch's unpickler warns about any foreign pickle first
+            warnings.filterwarnings("ignore", category=UserWarning, module=r"torch\._weights_only_unpickler")
+            ck = torch.load(p, map_location="cpu", weights_only=True)
+    # torch raises many unrelated types for a file that is not one of its archives (a text file:
+    # KeyError); its own message would suggest weights_only=False, which is never the fix here
+    except (RuntimeError, EOFError, OSError, ValueError, KeyError, IndexError, TypeError, AttributeError,
+            pickle.UnpicklingError) as exc:
+        raise CheckpointError(f"{p}: not a DSG-CQL checkpoint (not a torch archive of tensors, or a damaged "
+                              f"one: {type(exc).__name__})") from None
     if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
         raise CheckpointError(f"{p}: format is {ck.get('format') if isinstance(ck, dict) else type(ck)!r}, expected {CHECKPOINT_FORMAT!r}")
     if ck.get("version") != CHECKPOINT_VERSION:

@@ -21,6 +21,7 @@ import numpy as np
 import torch
 import tyro
 
+from mopor_maniskill.core.output_paths import OutputPathError
 from mopor_maniskill.ray_support import RayMissingError, import_ray
 
 from .baselines import NearestPlanner
@@ -34,7 +35,7 @@ from .gnn import DSGQNet, QNetConfig
 from .mdp import run_episode
 from .oracle import oracle_solution
 from .policy import DSGCQLPlanner
-from .train_args import TrainArgs
+from .train_args import TrainArgs, TrainArgsError, check_train_args
 
 
 def collect(args: TrainArgs, log: Callable[[str], None] = print) -> Transitions:
@@ -129,6 +130,11 @@ def train(args: TrainArgs) -> dict:
 
 def main(argv: list[str]) -> int:
     args = tyro.cli(TrainArgs, args=argv, prog="mopor planner train")
+    try:
+        check_train_args(args)
+    except (TrainArgsError, OutputPathError) as exc:
+        print(f"mopor planner train: {exc}", file=sys.stderr)
+        return 2
     if args.backend == "ray":
         try:
             import_ray(RAY_FEATURE)  # only to say how to install it before any work starts

@@ -3,10 +3,17 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from mopor_maniskill.core.output_paths import OutputPathError, OutputProblem, check_output_file
+
 from .checkpoint import DEFAULT_CHECKPOINT
+
+DEFAULT_OUT = Path("outputs/planner/dsg_cql.pt")
+"""Where ``mopor planner train`` writes without ``--out`` (relative to the working directory):
+never the shipped ``policies/weights/dsg_cql.pt`` that every result was made with."""
 
 
 @dataclass(frozen=True)
@@ -45,8 +52,10 @@ class TrainArgs:
     """attention heads."""
     eval_episodes: int = 20
     """fully observed N=20 episodes for the final greedy-Q check."""
-    out: Path = DEFAULT_CHECKPOINT
-    """checkpoint path."""
+    out: Path = DEFAULT_OUT
+    """checkpoint path. The shipped policies/weights/dsg_cql.pt is written only with --overwrite-shipped."""
+    overwrite_shipped: bool = False
+    """allow --out to be the shipped checkpoint (the weights every shipped result was made with)."""
     log_every: int = 100
     """updates between loss lines."""
     max_minutes: float = 24.0
@@ -62,3 +71,55 @@ class TrainArgs:
     """an existing Ray cluster ('auto', 'ray://host:10001'); default: start a local one."""
     chunk_episodes: int = 50
     """behaviour episodes per generation task."""
+
+
+class TrainArgsError(ValueError):
+    """An option of ``mopor planner train`` out of range; ``option`` names it (key on that)."""
+
+    def __init__(self, option: str, value, allowed: str):
+        self.option = option
+        self.value = value
+        super().__init__(f"{option} {value!r} is not allowed: {allowed}")
+
+
+def _at_least(option: str, value, lo) -> None:
+    if not value >= lo:
+        raise TrainArgsError(option, value, f"it must be >= {lo}")
+
+
+def check_train_args(args: TrainArgs) -> None:
+    """Refuse, before any data are collected, options that would fail (or overwrite the shipped
+    weights) only after minutes of work. Raises :class:`TrainArgsError` or
+    :class:`~mopor_maniskill.core.output_paths.OutputPathError`."""
+    if Path(args.out).absolute().resolve() == DEFAULT_CHECKPOINT.resolve() and not args.overwrite_shipped:
+        raise OutputPathError(args.out, OutputProblem.SHIPPED, "--out",
+                              hint="the weights every shipped result was made with; "
+                                   "add --overwrite-shipped to replace them")
+    check_output_file(args.out, "--out")
+    if args.backend not in ("local", "ray"):
+        raise TrainArgsError("--backend", args.backend, "'local' or 'ray'")
+    for option, value in (("--episodes", args.episodes), ("--min-objects", args.min_objects),
+                          ("--updates", args.updates), ("--batch-size", args.batch_size),
+                          ("--eval-episodes", args.eval_episodes), ("--hidden", args.hidden),
+                          ("--layers", args.layers), ("--heads", args.heads),
+                          ("--log-every", args.log_every), ("--threads", args.threads),
+                          ("--workers", args.workers), ("--chunk-episodes", args.chunk_episodes)):
+        _at_least(option, value, 1)
+    if args.max_objects < args.min_objects:
+        raise TrainArgsError("--max-objects", args.max_objects, f"it must be >= --min-objects ({args.min_objects})")
+    lo, hi = args.epsilon
+    if not 0.0 <= lo <= hi <= 1.0:
+        raise TrainArgsError("--epsilon", args.epsilon, "(min, max) with 0 <= min <= max <= 1")
+    mix = args.behaviour_mix
+    if not all(math.isfinite(w) and w >= 0 for w in mix) or sum(mix) <= 0:
+        raise TrainArgsError("--behaviour-mix", mix, "four finite weights >= 0 that do not all vanish")
+    if not (math.isfinite(args.lr) and args.lr > 0):
+        raise TrainArgsError("--lr", args.lr, "it must be > 0")
+    if not (math.isfinite(args.alpha) and args.alpha >= 0):
+        raise TrainArgsError("--alpha", args.alpha, "it must be >= 0")
+    if not 0.0 <= args.gamma <= 1.0:
+        raise TrainArgsError("--gamma", args.gamma, "it must be in [0, 1]")
+    if not 0.0 < args.tau <= 1.0:
+        raise TrainArgsError("--tau", args.tau, "it must be in (0, 1]")
+    if not args.max_minutes > 0:
+        raise TrainArgsError("--max-minutes", args.max_minutes, "it must be > 0")
