@@ -15,11 +15,14 @@ from pathlib import Path
 import numpy as np
 import tyro
 
+from mopor_maniskill.core.output_paths import OutputPathError, check_output_dir, check_output_file
+
 from .data import UODMDataError, read_amt, read_pairs, split_rows
 from .encoder import EncoderError, TextEncoder
 from .evaluate import evaluate_all, format_table, ranking_metrics, train_prior_scores
 from .model import UODM, UODMCheckpointError, UODMConfig
 from .train import TrainConfig, cross_validate, train_uodm
+from .vocabulary import describe_unknown
 
 USAGE = """usage: mopor uodm <subcommand> [options]
 
@@ -84,6 +87,8 @@ class EvalArgs:
 
 
 def _train(args: TrainArgs) -> int:
+    check_output_dir(args.out, "--out")  # before minutes of training, not after
+    check_output_file(Path(args.out) / "uodm.pt", "--out")
     model_cfg, cfg = args.model, args.train
     encoder = TextEncoder(model_cfg.encoder, cache_dir=None)
     rows = read_amt(args.data)
@@ -110,11 +115,23 @@ def _load(weights: Path | None, encoder: str | None, no_disk_cache: bool):
 
 
 def _score(args: ScoreArgs) -> int:
+    check_output_file(args.out, "--out")
     header, pairs, raw = read_pairs(args.pairs)
     model = _load(args.weights, args.encoder, args.no_disk_cache)
     res = model.predict_pairs(
         [p.object for p in pairs], [p.room for p in pairs], [p.receptacle for p in pairs]
     )
+    unknown = model.unknown_labels(
+        [p.object for p in pairs], [p.room for p in pairs], [p.receptacle for p in pairs]
+    )
+    if unknown:
+        n = sum(len(v) for v in unknown.values())
+        scope = "" if model.records_vocabulary else " (this checkpoint records no training vocabulary)"
+        print(
+            f"mopor uodm score: warning: {n} label(s) outside the training vocabulary and the "
+            f"project catalogs{scope}, their scores are extrapolations: {describe_unknown(unknown)}",
+            file=sys.stderr,
+        )
     added = [c for c in ("p_probable", "rank_score", "score") if c not in header]
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -130,6 +147,9 @@ def _score(args: ScoreArgs) -> int:
 
 
 def _eval(args: EvalArgs) -> int:
+    if args.k < 1:
+        print(f"mopor uodm eval: --k {args.k} is not allowed: it must be >= 1", file=sys.stderr)
+        return 2
     rows = read_amt(args.data)
     chosen = split_rows(rows, args.split, args.data)
     model = _load(args.weights, None, args.no_disk_cache)
@@ -169,6 +189,9 @@ def main(argv: list[str] | None = None) -> int:
     args = tyro.cli(args_type, args=rest, prog=f"mopor uodm {name}")
     try:
         return fn(args)
+    except OutputPathError as e:  # a bad argument, refused before any work
+        print(f"mopor uodm {name}: error: {e}", file=sys.stderr)
+        return 2
     except (UODMDataError, UODMCheckpointError, EncoderError) as e:
         print(f"mopor uodm {name}: error: {e}", file=sys.stderr)
         return 1

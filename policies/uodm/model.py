@@ -15,6 +15,7 @@ probable one.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -25,6 +26,7 @@ from torch import nn
 
 from .data import canonical_receptacle, canonical_room, receptacle_phrase, words
 from .encoder import DEFAULT_ENCODER, TextEncoder, default_cache_dir
+from .vocabulary import Vocabulary, catalog_vocabulary, read_sidecar, unknown_labels
 
 CHECKPOINT_FORMAT = "mopor-uodm"
 CHECKPOINT_VERSION = 1
@@ -218,6 +220,8 @@ class UODM:
                 raise UODMCheckpointError(
                     f"{path}: {name} network weights do not fit the stored config: {e}"
                 ) from e
+        if "vocabulary" not in info and (side := read_sidecar(path)) is not None:
+            info["vocabulary"] = Vocabulary.from_dict(side).to_dict()
         cache = default_cache_dir() if cache_dir == "default" else cache_dir
         enc = TextEncoder(encoder or cfg.encoder, cache_dir=cache)
         return cls(cfg, filter_net, ranking_net, enc, info)
@@ -240,6 +244,20 @@ class UODM:
             path,
         )
         return path
+
+    # ---- vocabulary ----------------------------------------------------------------------
+    @property
+    def records_vocabulary(self) -> bool:
+        """Whether the checkpoint recorded the labels it was trained on."""
+        return "vocabulary" in self.train_info
+
+    def unknown_labels(
+        self, objects: Sequence[str], rooms: Sequence[str], receptacles: Sequence[str]
+    ) -> dict[str, list[str]]:
+        """Labels of a query outside the training vocabulary and the project catalogs, per field
+        (:func:`~.vocabulary.unknown_labels`): their scores are extrapolations."""
+        vocab = catalog_vocabulary() | Vocabulary.from_dict(self.train_info.get("vocabulary") or {})
+        return unknown_labels(vocab, objects, rooms, receptacles)
 
     # ---- scoring -------------------------------------------------------------------------
     def _features(
@@ -335,9 +353,16 @@ def read_checkpoint(path: Path) -> tuple[UODMConfig, dict, dict, dict]:
             f"UODM checkpoint not found: {path} (train one with 'mopor uodm train --data CSV --out DIR')"
         )
     try:
-        blob = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as e:  # torch raises several unrelated types for a corrupt file
-        raise UODMCheckpointError(f"{path}: not a readable torch checkpoint ({e})") from e
+        with warnings.catch_warnings():  # torch's unpickler warns about any foreign pickle first
+            warnings.filterwarnings("ignore", category=UserWarning, module=r"torch\._weights_only_unpickler")
+            blob = torch.load(path, map_location="cpu", weights_only=True)
+    # torch raises several unrelated types for a file that is not one of its archives (a text
+    # file: KeyError); its own message would suggest weights_only=False, which is never the fix
+    except Exception as e:
+        raise UODMCheckpointError(
+            f"{path}: not a UODM checkpoint (not a torch archive of tensors, or a damaged one: "
+            f"{type(e).__name__})"
+        ) from e
     if not isinstance(blob, dict) or blob.get("format") != CHECKPOINT_FORMAT:
         raise UODMCheckpointError(
             f"{path}: not a UODM checkpoint (format field is not {CHECKPOINT_FORMAT!r})"

@@ -31,6 +31,7 @@ from .data import (
 from .encoder import DEFAULT_ENCODER, TextEncoder
 from .evaluate import RankingMetrics, ranking_metrics
 from .model import UODM, FilterNetwork, RankingNetwork, UODMConfig, combine_scores, compose_features
+from .vocabulary import Vocabulary
 
 
 @dataclass(frozen=True)
@@ -286,6 +287,7 @@ def _train(rows, model_cfg, cfg, encoder, log) -> TrainResult:
         "val_ndcg5": best_val.ndcg,
         "val_top1_probable": best_val.top1_probable,
         "train_objects": len({r.object for r in train_rows}),
+        "vocabulary": Vocabulary.of_rows(train_rows).to_dict(),
         "train_config": {k: getattr(cfg, k) for k in cfg.__dataclass_fields__},
         "train_s": round(time.perf_counter() - t0, 1),
     }
