@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import csv
 import json
+import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -33,17 +34,21 @@ import torch
 import tyro
 
 from mopor_maniskill.benchmark.generator import generate_episode
+from mopor_maniskill.benchmark.splits import SPLITS, get_split
+from mopor_maniskill.core.output_paths import OutputPathError, check_output_dir
 from mopor_maniskill.eval.driver import finalize
 from mopor_maniskill.eval.episode_task import episode_row, make_env
-from mopor_maniskill.eval.methods import get_method
+from mopor_maniskill.eval.methods import MethodError, get_method
 from mopor_maniskill.eval.results import ResultsWriter
 from mopor_maniskill.eval.runner import EpisodeRunner
+from mopor_maniskill.eval.searchers import make_searcher
 from mopor_maniskill.eval.summary import git_sha, now
 from mopor_maniskill.eval.task import EvalConfig, EvalTask, config_hash
 from mopor_maniskill.notebook_helpers import camera_images
+from mopor_maniskill.tasks.envs.env_kwargs import ASSET_TIERS
 from mopor_maniskill.viz import color_segmentation, colorize_depth, save_steps, save_topdown
 
-__all__ = ["DemoArgs", "main", "run_demo"]
+__all__ = ["DemoArgs", "DemoArgsError", "check_demo_args", "main", "run_demo"]
 
 EVAL_FILES = ("episodes.csv", "summary.csv", "summary.md", "ttl_vs_objects.png", "run.json")
 
@@ -83,13 +88,42 @@ def _write_steps(steps, path: Path) -> str:
     return str(path)
 
 
+class DemoArgsError(ValueError):
+    """An option of ``mopor demo`` that cannot run; ``option`` names it (key on that)."""
+
+    def __init__(self, option: str, value, allowed: str):
+        self.option = option
+        self.value = value
+        super().__init__(f"--{option.replace('_', '-')} {value!r} is not allowed: {allowed}")
+
+
+def check_demo_args(args: DemoArgs) -> None:
+    """Refuse a demo that would fail part-way, before anything is written: raises
+    :class:`DemoArgsError` naming the option, or
+    :class:`~mopor_maniskill.core.output_paths.OutputPathError` for ``--out``."""
+    try:
+        get_split(args.split)
+    except KeyError:
+        raise DemoArgsError("split", args.split, f"one of {', '.join(SPLITS)}") from None
+    try:
+        make_searcher(get_method(args.method).search)
+    except MethodError as exc:
+        raise DemoArgsError("method", args.method, f"{exc}") from None
+    for option, least in (("seed", 0), ("index", 0), ("camera", 1), ("topdown_every", 0)):
+        value = getattr(args, option)
+        if value < least:
+            raise DemoArgsError(option, value, f"it must be >= {least}")
+    if args.asset_tier not in ASSET_TIERS:
+        raise DemoArgsError("asset_tier", args.asset_tier, f"one of {', '.join(ASSET_TIERS)}")
+    check_output_dir(args.out, "--out")
+
+
 def run_demo(args: DemoArgs, log=print) -> dict:
-    """Run the demo; returns the summary also written to ``demo.json``."""
-
-
+    """Run the demo; returns the summary also written to ``demo.json``. Bad options fail before
+    anything is written (:func:`check_demo_args`)."""
     t0 = time.perf_counter()
     started = now()
-    get_method(args.method)  # an unknown name fails before any work
+    check_demo_args(args)
     config = EvalConfig(camera=args.camera, asset_tier=args.asset_tier)
     # as in an eval worker: one torch thread (the per-step image conversions of a CPU simulator
     # are many times slower with several threads on a busy machine)
@@ -173,6 +207,11 @@ def _num(x: float) -> float | None:
 
 def main(argv: list[str]) -> int:
     args = tyro.cli(DemoArgs, args=argv, prog="mopor demo")
+    try:
+        check_demo_args(args)
+    except (DemoArgsError, OutputPathError) as exc:
+        print(f"mopor demo: {exc}", file=sys.stderr)
+        return 2
     s = run_demo(args)
     print(f"demo: {s['episode_id']} ({s['rooms']} rooms, {s['receptacles']} receptacles, {s['objects']} objects: "
           f"{s['tags']['n_visible']} visible, {s['tags']['n_po']} P.O., {s['tags']['n_fo']} F.O., "
