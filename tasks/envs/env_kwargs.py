@@ -6,11 +6,13 @@ accepts, instead of a numpy, torch or SAPIEN error from deep inside scene buildi
 
 from __future__ import annotations
 
+import math
 import numbers
 from dataclasses import dataclass
 from typing import Any
 
 from mani_skill.agents.registration import REGISTERED_AGENTS
+from mani_skill.envs.sapien_env import BaseEnv
 from mani_skill.envs.utils.observations import ALL_VISUAL_TEXTURES
 
 from mopor_maniskill.core.object_catalog import OBJECT_CATEGORIES
@@ -20,6 +22,11 @@ from ..agents.mobile_base import MoPORBase
 ASSET_TIERS = ("primitive", "real")
 #: The largest ``n_objects``: the default episode draws each object category at most once.
 MAX_OBJECTS = len(OBJECT_CATEGORIES)
+#: ManiSkill's render modes (``BaseEnv.metadata``); gymnasium only warns about another one, and
+#: ``env.render()`` then fails.
+RENDER_MODES = tuple(BaseEnv.metadata["render_modes"])
+#: The ManiSkill kwargs that override camera settings, each checked like ``sensor_configs``.
+CAMERA_CONFIG_KWARGS = ("sensor_configs", "human_render_camera_configs", "viewer_camera_configs")
 #: Tokens a ``+``-joined obs mode may combine (``"rgb+normal"``, ``"rgb+depth+state"``).
 OBS_MODE_TOKENS = (*ALL_VISUAL_TEXTURES, "state", "state_dict")
 
@@ -88,9 +95,12 @@ def _agent_class(robot_uids: Any) -> type | None:
 
 def check_env_kwargs(*, layout_seed: Any, n_rooms: Any, n_objects: Any, asset_tier: Any,
                      camera_width: Any, camera_height: Any, robot_uids: Any,
-                     supported_obs_modes: tuple[str, ...], base_kwargs: dict) -> EnvKwargs:
+                     supported_obs_modes: tuple[str, ...], base_kwargs: dict,
+                     supported_reward_modes: tuple[str, ...] = BaseEnv.SUPPORTED_REWARD_MODES) -> EnvKwargs:
     """Check the env's own kwargs and the ManiSkill ones it depends on (``obs_mode``,
-    ``control_mode``, ``num_envs``, ``sensor_configs`` sizes) in ``base_kwargs``.
+    ``control_mode``, ``num_envs``, ``render_mode``, ``reward_mode``, ``reconfiguration_freq``,
+    camera sizes and optics of ``sensor_configs``, ``human_render_camera_configs`` and
+    ``viewer_camera_configs``) in ``base_kwargs``.
 
     Raises :class:`EnvKwargError` on the first bad one. ``episode`` is checked by its loader
     (:class:`~mopor_maniskill.core.episode.EpisodeSpecError`, also a ``ValueError``)."""
@@ -116,8 +126,47 @@ def check_env_kwargs(*, layout_seed: Any, n_rooms: Any, n_objects: Any, asset_ti
     # one scene per env: every tensor the env reads and writes has a batch of one
     if base_kwargs.get("num_envs", 1) != 1:
         raise EnvKwargError("num_envs", base_kwargs["num_envs"], "1 (one scene per env; vectorise with gymnasium's AsyncVectorEnv)")
-    sensor_configs = base_kwargs.get("sensor_configs") or {}
-    for key in ("width", "height"):
-        if key in sensor_configs:
-            _int_in_range(f"sensor_configs[{key!r}]", sensor_configs[key], 1)
+    for name in CAMERA_CONFIG_KWARGS:
+        _check_camera_config(name, base_kwargs.get(name))
+    freq = base_kwargs.get("reconfiguration_freq")
+    if freq is not None:
+        _int_in_range("reconfiguration_freq", freq, 0)
+    render_mode = base_kwargs.get("render_mode")
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise EnvKwargError("render_mode", render_mode, f"None or one of {RENDER_MODES}")
+    reward_mode = base_kwargs.get("reward_mode")
+    if reward_mode is not None and reward_mode not in supported_reward_modes:
+        raise EnvKwargError("reward_mode", reward_mode, f"None (ManiSkill's default, "
+                            f"{supported_reward_modes[0]!r}) or one of {tuple(supported_reward_modes)}")
     return checked
+
+
+def _positive_number(kwarg: str, value: Any, upper: float | None = None) -> float:
+    allowed = "a number > 0" if upper is None else f"a number between 0 and {upper:.4g} (exclusive)"
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise EnvKwargError(kwarg, value, allowed)
+    if not (math.isfinite(value) and value > 0 and (upper is None or value < upper)):
+        raise EnvKwargError(kwarg, value, allowed)
+    return float(value)
+
+
+def _check_camera_config(name: str, config: Any) -> None:
+    """The sizes and optics of a ManiSkill camera-config override (``sensor_configs``,
+    ``human_render_camera_configs``, ``viewer_camera_configs``): a dict of settings for every
+    camera, or of per-camera-uid dicts."""
+    if not config:
+        return
+    if not isinstance(config, dict):
+        raise EnvKwargError(name, config, "a dict of camera settings (width, height, fov, near, far)")
+    per_camera = [(f"{name}[{uid!r}]", c) for uid, c in config.items() if isinstance(c, dict)]
+    for label, c in [(name, config), *per_camera]:
+        for key in ("width", "height"):
+            if key in c:
+                _int_in_range(f"{label}[{key!r}]", c[key], 1)
+        if "fov" in c:
+            _positive_number(f"{label}['fov']", c["fov"], math.pi)
+        near = _positive_number(f"{label}['near']", c["near"]) if "near" in c else None
+        if "far" in c:
+            far = _positive_number(f"{label}['far']", c["far"])
+            if near is not None and far <= near:
+                raise EnvKwargError(f"{label}['far']", c["far"], f"a number > near ({near:g})")

@@ -65,7 +65,9 @@ class MoPORRearrangeEnv(BaseEnv):
     and no more than fit the default apartment), ``asset_tier`` (``primitive`` | ``real``),
     ``camera_width`` / ``camera_height`` (int >= 1), ``robot_uids`` (``mopor_base``) and
     ManiSkill's ``obs_mode``, ``control_mode`` (``pd_base_vel`` | ``pd_base_pos``),
-    ``num_envs`` (1). ``render_backend`` defaults to the GPU where SAPIEN finds CUDA, else the
+    ``num_envs`` (1), ``render_mode``, ``reward_mode``, ``reconfiguration_freq`` (int >= 0) and
+    the camera overrides ``sensor_configs`` / ``human_render_camera_configs`` /
+    ``viewer_camera_configs`` (width, height int >= 1; fov in (0, pi); 0 < near < far). ``render_backend`` defaults to the GPU where SAPIEN finds CUDA, else the
     CPU (:mod:`~mopor_maniskill.tasks.envs.render_backend`).
     """
 
@@ -82,7 +84,8 @@ class MoPORRearrangeEnv(BaseEnv):
         checked = check_env_kwargs(
             layout_seed=layout_seed, n_rooms=n_rooms, n_objects=n_objects, asset_tier=asset_tier,
             camera_width=camera_width, camera_height=camera_height, robot_uids=robot_uids,
-            supported_obs_modes=self.SUPPORTED_OBS_MODES, base_kwargs=kwargs)
+            supported_obs_modes=self.SUPPORTED_OBS_MODES, base_kwargs=kwargs,
+            supported_reward_modes=self.SUPPORTED_REWARD_MODES)
         self.asset_tier = asset_tier
         self._n_rooms = checked.n_rooms
         self._n_objects = checked.n_objects

@@ -49,6 +49,10 @@ BAD_KWARGS = [
     ("obs_mode", "state+state_dict", "at least one texture"),
     ("control_mode", "pd_joint_pos", "pd_base_pos"),
     ("num_envs", 4, "1"),
+    ("reconfiguration_freq", -1, ">= 0"),
+    ("reconfiguration_freq", 0.5, "an int"),
+    ("render_mode", "fancy", "rgb_array"),
+    ("reward_mode", "bogus", "dense"),
 ]
 
 
@@ -68,6 +72,27 @@ def test_bad_sensor_configs_size_is_named():
     assert e.value.kwarg == "sensor_configs['width']"
 
 
+BAD_CAMERA_CONFIGS = [
+    ("human_render_camera_configs", {"width": 0}, "human_render_camera_configs['width']"),
+    ("human_render_camera_configs", {"top_down": {"height": -2}}, "human_render_camera_configs['top_down']['height']"),
+    ("viewer_camera_configs", {"width": 1.5}, "viewer_camera_configs['width']"),
+    ("sensor_configs", {"fov": -1.0}, "sensor_configs['fov']"),
+    ("sensor_configs", {"fov": 4.0}, "sensor_configs['fov']"),
+    ("sensor_configs", {"near": 0.0}, "sensor_configs['near']"),
+    ("sensor_configs", {"near": 1.0, "far": 0.5}, "sensor_configs['far']"),
+    ("sensor_configs", {"base_camera": {"fov": float("nan")}}, "sensor_configs['base_camera']['fov']"),
+    ("sensor_configs", "wide", "sensor_configs"),
+]
+
+
+@pytest.mark.parametrize(("kwarg", "value", "named"), BAD_CAMERA_CONFIGS,
+                         ids=[f"{k}={v!r}" for k, v, _ in BAD_CAMERA_CONFIGS])
+def test_bad_camera_config_is_named_before_the_simulator(kwarg, value, named):
+    with pytest.raises(EnvKwargError) as e:
+        gym.make(ENV_ID, **{kwarg: value})
+    assert e.value.kwarg == named
+
+
 def test_more_objects_than_fit_names_n_objects_before_the_simulator():
     # 79 categories exist, but one room has free surfaces for far fewer of them
     with pytest.raises(EnvKwargError) as e:
@@ -81,6 +106,8 @@ def test_more_objects_than_fit_names_n_objects_before_the_simulator():
     {"obs_mode": "rgb+depth+segmentation", "control_mode": "pd_base_pos", "camera_width": 64},
     {"obs_mode": "rgb+normal+state"},
     {"obs_mode": None, "control_mode": None, "num_envs": 1},
+    {"render_mode": "rgb_array", "human_render_camera_configs": {"width": 320, "height": 320}},
+    {"reward_mode": "sparse", "reconfiguration_freq": 1, "sensor_configs": {"fov": 1.2, "near": 0.01, "far": 20}},
 ])
 def test_good_kwargs_reach_the_simulator(kwargs):
     with pytest.raises(SimulatorTouched):
