@@ -10,6 +10,11 @@ Writes ``DIR/episodes.csv`` (one row per episode and method, flushed as each fin
 and ``DIR/run.json``. ``--resume`` skips finished rows; ``--shard i/n`` runs one part of the
 task list (merge the parts with ``mopor eval merge``); ``--backend ray`` runs one Ray task per
 (episode, method).
+
+Exit status: 0 done; 2 the run could not start (a bad argument, an unusable --out, a resume with
+other settings: one line on stderr, nothing written); 1 the run started but its results cannot be
+trusted (writing them failed, or every row of this run failed for an internal error: crash,
+env_failed, worker_failed); the rows finished are in episodes.csv.
 """
 
 from __future__ import annotations
@@ -21,10 +26,9 @@ from pathlib import Path
 
 import tyro
 
-from mopor_maniskill.eval.driver import EvalRun, EvalRunError, finalize, run_eval
+from mopor_maniskill.eval.driver import EvalRun, EvalRunError, EvalRunFailed, finalize, run_eval
 from mopor_maniskill.eval.merge import merge_runs
-from mopor_maniskill.eval.methods import MethodError, get_method, method_names
-from mopor_maniskill.eval.searchers import make_searcher
+from mopor_maniskill.eval.methods import get_method, method_names
 from mopor_maniskill.eval.shards import parse_shard
 from mopor_maniskill.eval.summary import summarize
 from mopor_maniskill.eval.task import EvalConfig
@@ -47,13 +51,16 @@ class EvalArgs:
     seed: int = 0
     """Base seed of the episode generator."""
     workers: int = 1
-    """Parallel worker processes (each simulates and renders on its own CPU)."""
+    """Parallel worker processes (each simulates and renders on its own CPU); 0: run the tasks
+    in this process, one after another (for a debugger: no crash isolation, no retries)."""
     backend: str = "local"
     """'local' (processes on this machine) or 'ray' (pip install -e .[ray])."""
     address: str | None = None
     """Ray cluster address (e.g. 'auto'); default: a local Ray runtime with --workers CPUs."""
     resume: bool = False
-    """Continue a run in --out: skip every (episode, method) already in episodes.csv."""
+    """Continue a run in --out: skip every (episode, method) already in episodes.csv. The
+    settings that change a row's numbers (--seed, --camera, --miss-rate, --confusion-rate)
+    must be the run's own; methods, splits and episodes may be added."""
     shard: str = "0/1"
     """Run part i of n of the task list ('i/n', 0-based); merge parts with `mopor eval merge`."""
     video: bool = False
@@ -83,16 +90,10 @@ class MergeArgs:
 def _eval(argv: list[str]) -> int:
 
     args = tyro.cli(EvalArgs, args=argv, prog="mopor eval")
-    for m in args.methods:  # registered names, or module:ATTRIBUTE naming a Method
-        try:
-            make_searcher(get_method(m).search)
-        except MethodError as exc:
-            print(f"mopor eval: --methods: {exc}", file=sys.stderr)
-            return 2
     try:
         shard = parse_shard(args.shard)
     except ValueError as exc:
-        print(f"mopor eval: {exc}", file=sys.stderr)
+        print(f"mopor eval: --shard: {exc}", file=sys.stderr)
         return 2
     cfg = EvalConfig(camera=args.camera, miss_rate=args.miss_rate, confusion_rate=args.confusion_rate,
                      video_dir=str(args.out / "videos") if args.video else "")
@@ -101,9 +102,12 @@ def _eval(argv: list[str]) -> int:
                   shard=shard, max_retries=args.max_retries, progress=args.progress)
     try:
         rows = run_eval(run, argv=["mopor", "eval", *argv])
-    except (EvalRunError, ValueError, ImportError) as exc:
+    except (EvalRunError, ValueError, ImportError) as exc:  # nothing was written
         print(f"mopor eval: {exc}", file=sys.stderr)
         return 2
+    except EvalRunFailed as exc:  # the rows finished are written
+        print(f"mopor eval: {exc}", file=sys.stderr)
+        return 1
     _print_summary(rows, args.methods, summarize)
     print(f"wrote {args.out}/episodes.csv, summary.csv, summary.md, ttl_vs_objects.png, run.json")
     return 0

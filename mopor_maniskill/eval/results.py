@@ -8,6 +8,7 @@ may hold a multi-line traceback).
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import io
@@ -112,7 +113,9 @@ class ResultsWriter:
     """Append :class:`EpisodeRow` records to an ``episodes.csv`` (header written once).
 
     Opening an existing file checks its header (a different one is a ``ValueError``) and cuts a
-    torn last record left by a killed run. Usable as a context manager.
+    torn last record left by a killed run. A write that fails (``OSError``: a full disk, a file
+    made read-only) cuts what it wrote of its record before raising, so the file keeps whole
+    records only. Usable as a context manager.
     """
 
     def __init__(self, path: str | os.PathLike):
@@ -132,18 +135,33 @@ class ResultsWriter:
                     f.truncate(torn_at)
                     f.flush()
                     os.fsync(f.fileno())
-        self._f = open(self.path, "a", encoding="utf-8", newline="")  # noqa: SIM115 - held until close()
+        # a raw descriptor, no buffer: a failed write leaves nothing behind to be flushed later
+        self._fd: int | None = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
         if new:
-            self._write(_csv_line(COLUMNS))
+            try:
+                self._write(_csv_line(COLUMNS))
+            except OSError:
+                self.close()
+                raise
 
     def _write(self, text: str) -> None:
-        self._f.write(text)
-        self._f.flush()
-        os.fsync(self._f.fileno())
+        data = text.encode("utf-8")
+        start = os.fstat(self._fd).st_size
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(self._fd, view):]
+            os.fsync(self._fd)
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                os.ftruncate(self._fd, start)
+            if exc.filename is None:
+                exc.filename = str(self.path)
+            raise
 
     def write(self, row: EpisodeRow) -> None:
         """Append one row; it is on disk when this returns."""
-        if self._f.closed:
+        if self._fd is None:
             raise ValueError(f"ResultsWriter for {self.path} is closed")
         self._write(_csv_line(_record(row)))
 
@@ -152,8 +170,9 @@ class ResultsWriter:
             self.write(r)
 
     def close(self) -> None:
-        if not self._f.closed:
-            self._f.close()
+        if self._fd is not None:
+            fd, self._fd = self._fd, None
+            os.close(fd)
 
     def __enter__(self):
         return self
@@ -212,13 +231,29 @@ def fill_oracle_ttl(rows: Iterable[EpisodeRow]) -> list[EpisodeRow]:
     return out
 
 
+def _umask() -> int:
+    """This process's umask, read without changing it where Linux tells it (``/proc``)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def rewrite(path: str | os.PathLike, rows: Iterable[EpisodeRow]) -> None:
     """Replace ``path`` with exactly ``rows`` (header included), atomically: a temp file in the
-    same folder, fsync'ed, then ``os.replace``."""
+    same folder, fsync'ed, then ``os.replace``. The file gets mode ``0666 & ~umask``, as one
+    made by ``open``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; a results file gets the usual mode
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
             w = csv.writer(f, lineterminator=_NL)
             w.writerow(COLUMNS)

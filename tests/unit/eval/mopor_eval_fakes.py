@@ -10,8 +10,10 @@ from __future__ import annotations
 import dataclasses
 import os
 import signal
+import time
 from pathlib import Path
 
+from mopor_maniskill.core.status import EpisodeFailure, tagged
 from mopor_maniskill.eval.backends import failed_row
 from mopor_maniskill.eval.rows import EpisodeRow
 from mopor_maniskill.eval.task import EvalTask
@@ -78,4 +80,41 @@ def raise_error(task: EvalTask) -> EpisodeRow:
 def recorded_row(marker_dir: str, task: EvalTask) -> EpisodeRow:
     """``fake_row``, leaving a marker file per task run (to see which tasks a run executed)."""
     _first_attempt(marker_dir, task)
+    return fake_row(task)
+
+
+def env_failed_row(task: EvalTask) -> EpisodeRow:
+    """The row ``run_task`` records when every episode's env fails to build the same way (a
+    broken asset archive): ``[env_failed] BadZipFile: ...``."""
+    return dataclasses.replace(failed_row(task, ""), error=tagged(
+        EpisodeFailure.ENV_FAILED, "BadZipFile: File is not a zip file | zipfile.py:1341 _RealGetContents"))
+
+
+def step_limit_row(task: EvalTask) -> EpisodeRow:
+    """A method's own failure (not an internal one): the step limit was reached."""
+    return dataclasses.replace(fake_row(task), success=False, srn=0.0, ttl_m=float("nan"),
+                               error=tagged(EpisodeFailure.STEP_LIMIT, "step limit 50 reached"))
+
+
+def env_failed_but_index(index: int, task: EvalTask) -> EpisodeRow:
+    """``env_failed_row`` except on episode ``index``, which succeeds."""
+    return fake_row(task) if task.index == index else env_failed_row(task)
+
+
+def slow_row(delay_s: float, task: EvalTask) -> EpisodeRow:
+    """``fake_row`` after ``delay_s`` seconds (an episode that takes a while)."""
+    time.sleep(delay_s)
+    return fake_row(task)
+
+
+def block_on_index(index: int, marker_dir: str, task: EvalTask) -> EpisodeRow:
+    """On the first attempt at episode ``index``: writes its pid to ``marker_dir/<task>.pid`` and
+    waits (an episode in progress) until someone kills the process, 60 s at most; else
+    ``fake_row``."""
+    if task.index == index and _first_attempt(marker_dir, task):
+        pid_file = Path(marker_dir) / f"{task.split}-{task.index}-{task.method}.pid"
+        tmp = pid_file.with_suffix(".tmp")
+        tmp.write_text(str(os.getpid()))
+        tmp.replace(pid_file)
+        time.sleep(60.0)
     return fake_row(task)
