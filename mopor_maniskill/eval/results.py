@@ -14,10 +14,11 @@ import dataclasses
 import io
 import math
 import os
-import tempfile
 import warnings
 from collections.abc import Iterable
 from pathlib import Path
+
+from mopor_maniskill.core.output_paths import atomic_write_text
 
 from .rows import COLUMNS, EpisodeRow, RowKey
 
@@ -231,38 +232,13 @@ def fill_oracle_ttl(rows: Iterable[EpisodeRow]) -> list[EpisodeRow]:
     return out
 
 
-def _umask() -> int:
-    """This process's umask, read without changing it where Linux tells it (``/proc``)."""
-    try:
-        with open("/proc/self/status", encoding="ascii") as f:
-            for line in f:
-                if line.startswith("Umask:"):
-                    return int(line.split()[1], 8)
-    except (OSError, ValueError, IndexError):
-        pass
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
 def rewrite(path: str | os.PathLike, rows: Iterable[EpisodeRow]) -> None:
-    """Replace ``path`` with exactly ``rows`` (header included), atomically: a temp file in the
-    same folder, fsync'ed, then ``os.replace``. The file gets mode ``0666 & ~umask``, as one
-    made by ``open``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; a results file gets the usual mode
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
-            w = csv.writer(f, lineterminator=_NL)
-            w.writerow(COLUMNS)
-            for r in rows:
-                w.writerow(_record(r))
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Replace ``path`` with exactly ``rows`` (header included), atomically
+    (:func:`~mopor_maniskill.core.output_paths.atomic_write_text`: a temp file beside it,
+    fsync'ed, then ``os.replace``; the file gets the usual ``0666 & ~umask`` mode)."""
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf, lineterminator=_NL)
+    w.writerow(COLUMNS)
+    for r in rows:
+        w.writerow(_record(r))
+    atomic_write_text(path, buf.getvalue())
