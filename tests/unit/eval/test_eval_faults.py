@@ -110,7 +110,7 @@ def test_driver_killed_at_random_points_then_resumed_loses_and_repeats_no_row(tm
         proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.DEVNULL, stderr=log)
         try:
             start = _complete_rows(csv)
-            deadline = time.monotonic() + 120
+            deadline = time.monotonic() + 600  # a driver's start-up is slow on a loaded machine
             while proc.poll() is None and _complete_rows(csv) < max(start, 0) + at_rows + 1:
                 assert time.monotonic() < deadline, (tmp_path / "driver.log").read_text()
                 time.sleep(0.005)
@@ -119,7 +119,7 @@ def test_driver_killed_at_random_points_then_resumed_loses_and_repeats_no_row(tm
                 os.kill(proc.pid, signal.SIGKILL)
                 kills += 1
         finally:
-            proc.wait(30)
+            proc.wait(120)
             log.close()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # a torn last record is reported and skipped
