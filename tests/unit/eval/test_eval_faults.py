@@ -33,7 +33,9 @@ from mopor_maniskill.eval.task import EvalConfig
 
 METHODS = ("ours", "oracle")
 SPLIT = "multi-10-po"
-TIMINGS = {"perception_s", "planning_s", "skills_s", "wall_s"}
+# not compared: the timings, and the commit a row names (a commit made while the test runs
+# changes it between the clean run and the killed ones)
+NOT_COMPARED = {"perception_s", "planning_s", "skills_s", "wall_s", "git_sha"}
 HERE = Path(__file__).resolve().parent
 
 
@@ -44,7 +46,7 @@ def _run(out: Path, episodes: int, **kw) -> EvalRun:
 
 def _values(row) -> dict:
     return {k: ("nan" if isinstance(v, float) and math.isnan(v) else v)
-            for k, v in row.to_dict().items() if k not in TIMINGS}
+            for k, v in row.to_dict().items() if k not in NOT_COMPARED}
 
 
 def _table(path: Path) -> dict:
