@@ -40,11 +40,29 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+# wrappers that only pass a step through (gymnasium's and ManiSkill's registration wrappers):
+# below any other wrapper (a recorder that films each step, a user's) every step goes through it
+_PASS_THROUGH_WRAPPERS = frozenset({
+    ("gymnasium.wrappers.common", "TimeLimit"), ("gymnasium.wrappers.common", "OrderEnforcing"),
+    ("gymnasium.wrappers.common", "PassiveEnvChecker"), ("mani_skill.utils.registration", "TimeLimitWrapper"),
+})
+
+
+def _only_pass_through_wrappers(env) -> bool:
+    while hasattr(env, "env") and env is not env.unwrapped:
+        if (type(env).__module__, type(env).__qualname__) not in _PASS_THROUGH_WRAPPERS:
+            return False
+        env = env.env
+    return True
+
+
 def step_base(env, target: np.ndarray):
     """One control step toward the base target; the step's observation, or None where the env
-    took the lean skill step (no observation: the env does not render on every step then)."""
+    took the lean skill step (no observation: the env does not render on every step then).
+    The lean step is taken only under wrappers that pass a step through, so a wrapper that
+    watches the steps (e.g. :class:`~mopor_maniskill.eval.video.FrameRecorder`) sees each one."""
     lean = getattr(env.unwrapped, "step_base", None)
-    if lean is not None and lean(target):
+    if lean is not None and _only_pass_through_wrappers(env) and lean(target):
         return None
     return env.step(target.astype(np.float32))[0]
 
