@@ -29,11 +29,10 @@ class MotionResult:
 
 def base_pose(env) -> np.ndarray:
     """(x, y, yaw) of the agent base."""
-    u = env.unwrapped
-    fast = getattr(u, "base_pose2d", None)
-    if fast is not None:
-        return fast()
-    return u.agent.robot.get_qpos()[0, :3].cpu().numpy().astype(float)
+    agent = env.unwrapped.agent
+    if hasattr(agent, "base_pose2d"):  # the MoPOR base: a direct CPU-sim read
+        return agent.base_pose2d()[0].astype(float)
+    return agent.robot.get_qpos()[0, :3].cpu().numpy().astype(float)
 
 
 def _wrap(a: float) -> float:

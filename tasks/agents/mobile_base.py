@@ -76,5 +76,9 @@ class MoPORBase(BaseAgent):
         return self.robot.links_map["base_link"]
 
     def base_pose2d(self) -> np.ndarray:
-        """(x, y, yaw) of the base from the virtual joints, shape (num_envs, 3)."""
+        """(x, y, yaw) of the base from the virtual joints, shape (num_envs, 3), float32; on the
+        CPU sim read straight from its articulations (the values ``get_qpos`` would give, without
+        the tensor round trip: the skills read it every control step)."""
+        if not self.scene.gpu_sim_enabled:
+            return np.stack([art.qpos[:3] for art in self.robot._objs])
         return self.robot.get_qpos()[:, :3].cpu().numpy()

@@ -205,12 +205,6 @@ class MoPORRearrangeEnv(BaseEnv):
         self._elapsed_steps += 1
         return True
 
-    def base_pose2d(self) -> np.ndarray:
-        """(x, y, yaw) of the base as float64, read straight from the CPU sim where it can be."""
-        if not self.gpu_sim_enabled:
-            return np.asarray(self.agent.robot._objs[0].qpos[:3], dtype=float)
-        return self.agent.robot.get_qpos()[0, :3].cpu().numpy().astype(float)
-
     # ------------------------------------------------------------------ ManiSkill hooks
     def _get_obs_with_sensor_data(self, info: dict, apply_texture_transforms: bool = True) -> dict:
         if self._in_step and not self.render_sensors_on_step and self._last_sensor_obs is not None:
