@@ -162,9 +162,12 @@ def _count_sim(env_cls) -> None:
         env_cls.step_base = counted_lean
 
 
-def run_one(split: str, seed: int, index: int, method: str, camera: int, state: dict) -> dict:
+def run_one(split: str, seed: int, index: int, method: str, camera: int, state: dict,
+            navigation: str = "physical") -> dict:
     """One episode, profiled; ``state`` holds the tracer and the env class across episodes."""
     from mopor_maniskill.eval.task import EvalConfig, EvalTask, run_task
+
+    extra = {} if navigation == "physical" else {"navigation": navigation}  # older code: physical only
 
     tr: Tracer = state["tracer"]
     env_cls = state["env_cls"]
@@ -172,7 +175,7 @@ def run_one(split: str, seed: int, index: int, method: str, camera: int, state: 
     tr.phase = "build"
     before = _counts(env_cls)
     t = time.perf_counter()
-    row = run_task(EvalTask(split, seed, index, method, EvalConfig(camera=camera)))
+    row = run_task(EvalTask(split, seed, index, method, EvalConfig(camera=camera, **extra)))
     wall = time.perf_counter() - t
     after = _counts(env_cls)
     counts = {k: after[k] - before[k] for k in after}
@@ -187,13 +190,23 @@ def run_one(split: str, seed: int, index: int, method: str, camera: int, state: 
 
 
 def warm_up(state: dict) -> float:
-    """Build one env and render it once: the renderer's pipelines are compiled once per process."""
+    """Build one env and render it once (the renderer's pipelines are compiled once per process),
+    and load UODM's encoder and networks (an evaluation worker loads them once, then keeps them)."""
     import gymnasium as gym
 
     t = time.perf_counter()
     env = gym.make("MoPOR-Rearrange-v1", obs_mode="rgb+depth+segmentation", control_mode="pd_base_pos")
     env.reset()
     env.close()
+    shared = None
+    for mod_name, attr in (("mopor_maniskill.eval.searchers", "shared_uodm"), ("mopor_maniskill.eval.runner", "_uodm")):
+        shared = getattr(importlib.import_module(mod_name), attr, None)
+        if shared is not None:
+            break
+    if shared is not None:
+        from mopor_maniskill.policies.uodm import ReceptacleCandidate
+
+        shared().rank_receptacles_batch(["warm-up"], [ReceptacleCandidate("kitchen", "counter", "warm-up")])
     return time.perf_counter() - t
 
 
@@ -203,7 +216,8 @@ def serve(args) -> None:
     print(json.dumps({"warm_up_s": warm_up(state), "patched": state["patched"]}), flush=True)
     for line in sys.stdin:
         split, seed, index = line.split()
-        print(json.dumps(run_one(split, int(seed), int(index), args.method, args.camera, state)), flush=True)
+        print(json.dumps(run_one(split, int(seed), int(index), args.method, args.camera, state, args.navigation)),
+              flush=True)
 
 
 def setup(method: str) -> dict:
@@ -222,11 +236,11 @@ def setup(method: str) -> dict:
 class Side:
     """One checkout served in a subprocess."""
 
-    def __init__(self, name: str, root: str, args):
+    def __init__(self, name: str, root: str, args, navigation: str = "physical"):
         py = os.path.join(root, ".venv", "bin", "python")
         self.name = name
         self.p = subprocess.Popen([py, os.path.abspath(__file__), "--serve", "--method", args.method,
-                                   "--camera", str(args.camera)], cwd=root, text=True,
+                                   "--camera", str(args.camera), "--navigation", navigation], cwd=root, text=True,
                                   stdin=subprocess.PIPE, stdout=subprocess.PIPE)
         hello = json.loads(self.p.stdout.readline())
         self.warm_up_s = hello["warm_up_s"]
@@ -261,6 +275,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--method", default="ours")
     ap.add_argument("--camera", type=int, default=128)
+    ap.add_argument("--navigation", default="physical", choices=("physical", "kinematic"),
+                    help="this checkout's navigation mode (the --against side always drives physically)")
     ap.add_argument("--against", default="", help="an old checkout (with .venv) to measure against")
     ap.add_argument("--json", default="", help="also write every result here")
     ap.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
@@ -269,9 +285,9 @@ def main() -> None:
         serve(a)
         return
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    sides = [Side("new", here, a)] + ([Side("old", os.path.abspath(a.against), a)] if a.against else [])
-    print(f"method={a.method} seed={a.seed} camera={a.camera} torch_threads=1; renderer warm-up (once per "
-          "process, not in the episodes): " + ", ".join(f"{s.name} {s.warm_up_s:.1f} s" for s in sides))
+    sides = [Side("new", here, a, a.navigation)] + ([Side("old", os.path.abspath(a.against), a)] if a.against else [])
+    print(f"method={a.method} seed={a.seed} camera={a.camera} navigation={a.navigation} torch_threads=1; warm-up "
+          "(renderer, UODM: once per process, not in the episodes): " + ", ".join(f"{s.name} {s.warm_up_s:.1f} s" for s in sides))
     results = []
     for split in a.splits:
         for i in range(a.episodes):

@@ -59,7 +59,7 @@ class EvalArgs:
     """Ray cluster address (e.g. 'auto'); default: a local Ray runtime with --workers CPUs."""
     resume: bool = False
     """Continue a run in --out: skip every (episode, method) already in episodes.csv. The
-    settings that change a row's numbers (--seed, --camera, --miss-rate, --confusion-rate)
+    settings that change a row's numbers (--seed, --camera, --navigation, --miss-rate, --confusion-rate)
     must be the run's own; methods, splits and episodes may be added."""
     shard: str = "0/1"
     """Run part i of n of the task list ('i/n', 0-based); merge parts with `mopor eval merge`."""
@@ -67,6 +67,8 @@ class EvalArgs:
     """Also write egocentric and top-down mp4s per episode and method under OUT/videos."""
     camera: int = 128
     """Egocentric camera width and height (pixels)."""
+    navigation: str = EvalConfig.navigation
+    """How the skills move the base: 'physical' or 'kinematic' (docs/design.md, "Simulation cost")."""
     miss_rate: float = 0.0
     """rgbd perception: per-frame detection miss rate."""
     confusion_rate: float = 0.0
@@ -96,6 +98,7 @@ def _eval(argv: list[str]) -> int:
         print(f"mopor eval: --shard: {exc}", file=sys.stderr)
         return 2
     cfg = EvalConfig(camera=args.camera, miss_rate=args.miss_rate, confusion_rate=args.confusion_rate,
+                     navigation=args.navigation,
                      video_dir=str(args.out / "videos") if args.video else "")
     run = EvalRun(tuple(args.methods), tuple(args.split), args.episodes, args.seed, args.out, cfg,
                   workers=args.workers, backend=args.backend, address=args.address, resume=args.resume,

@@ -39,6 +39,10 @@ class EvalConfig:
     """When set, egocentric and top-down mp4s of each episode are written here."""
     torch_threads: int = 1
     """Torch intra-op threads per worker (one core per simulator process)."""
+    navigation: str = "physical"
+    """How the skills move the base: 'physical' (under physics every control step) or
+    'kinematic' (along the planned path without physics wherever nothing movable is near;
+    see docs/design.md, "Simulation cost")."""
 
     def to_dict(self) -> dict:
         return asdict(self)

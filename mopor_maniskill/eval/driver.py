@@ -25,6 +25,7 @@ from pathlib import Path
 
 from mopor_maniskill.benchmark.splits import get_split
 from mopor_maniskill.core.status import EpisodeFailure, failure_codes
+from mopor_maniskill.skills.motion import NAVIGATION_MODES
 
 from .backends import check_backend, run_tasks
 from .methods import get_method
@@ -50,7 +51,8 @@ INTERNAL_FAILURES: frozenset[str] = frozenset(
 """Failure codes that say the evaluation itself broke (an exception, an env that did not build,
 a dead worker), as opposed to a method's outcome (step limit, gave up, ...)."""
 
-_FLAGS = {"camera": "--camera", "miss_rate": "--miss-rate", "confusion_rate": "--confusion-rate"}
+_FLAGS = {"camera": "--camera", "miss_rate": "--miss-rate", "confusion_rate": "--confusion-rate",
+          "navigation": "--navigation"}
 """EvalConfig fields set by a ``mopor eval`` flag (named so in messages; others by field name)."""
 
 
@@ -135,6 +137,8 @@ def _check_numbers(run: EvalRun) -> None:
     cfg = run.config
     if cfg.camera < 1:
         raise EvalRunError(f"--camera must be >= 1 (pixels), got {cfg.camera}")
+    if cfg.navigation not in NAVIGATION_MODES:
+        raise EvalRunError(f"--navigation must be one of {', '.join(NAVIGATION_MODES)}, got {cfg.navigation!r}")
     for name in ("miss_rate", "confusion_rate"):
         v = getattr(cfg, name)
         if not 0.0 <= v <= 1.0:

@@ -99,7 +99,8 @@ class EpisodeRunner:
             miss_rate=self.config.miss_rate if noisy else 0.0,
             confusion_rate=self.config.confusion_rate if noisy else 0.0)
         self.goal_perceiver = Perceiver(self.perception_config, self.spec)
-        self.ctx = SkillContext(env, grid=self.grid, perceivers=[self.goal_perceiver], record_trajectory=True)
+        self.ctx = SkillContext(env, grid=self.grid, perceivers=[self.goal_perceiver], record_trajectory=True,
+                                navigation=self.config.navigation)
         self.search = make_searcher(self.method.search)
         self.searches = SearchLedger()
         self.carries = CarryLedger(self.config.max_failed_carries)

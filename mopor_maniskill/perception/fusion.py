@@ -1,8 +1,9 @@
 """Fusing detections over many views into ``O`` (objects) and ``R`` (receptacles).
 
 In gt mode an instance's entry is its simulator box. In rgbd mode the world points of every
-view are pooled per instance, cleaned with open3d (statistical outlier removal, then DBSCAN
-keeping the largest cluster; its radius grows with the point spacing) and boxed: the axis-aligned box of the remaining points (objects
+view are pooled per instance, cleaned (open3d's statistical outlier removal, then DBSCAN keeping
+the largest cluster, its radius growing with the point spacing: :mod:`.dbscan` gives open3d's
+labels) and boxed: the axis-aligned box of the remaining points (objects
 and furniture in these scenes are axis-aligned; only the visible surfaces contribute, so boxes
 of partly seen things are smaller than the truth; each object entry keeps the mean camera
 position that saw it, so a user of the box knows which side was hidden). Labels are a majority vote over views, which
@@ -19,6 +20,7 @@ import numpy as np
 from mopor_maniskill.core.boxes import Box3D
 from mopor_maniskill.core.world_model import ObjectEntry, ReceptacleEntry
 
+from .dbscan import dbscan_labels
 from .detect import Detection, PerceptionConfig
 
 __all__ = ["SceneMemory", "box_from_points", "clean_points"]
@@ -41,7 +43,7 @@ def clean_points(points: np.ndarray, config: PerceptionConfig) -> np.ndarray:
     # far views sample sparsely: the radius follows the point spacing so one object stays one cluster
     spacing = float(np.median(np.asarray(pc.compute_nearest_neighbor_distance())))
     eps = max(config.cluster_eps_m, 3.0 * spacing)
-    lab = np.asarray(pc.cluster_dbscan(eps=eps, min_points=3))
+    lab = dbscan_labels(kept, eps, 3)  # open3d's cluster_dbscan labels, faster on dense clouds
     if (lab >= 0).any():
         best = np.bincount(lab[lab >= 0]).argmax()
         kept = kept[lab == best]

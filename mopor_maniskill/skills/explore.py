@@ -183,7 +183,8 @@ def explore(ctx: SkillContext, spin_headings: int = 8, open_containers: bool = T
         t = ViewTracker(ctx)
         yaw0 = motion.base_pose(ctx.env)[2]
         for k in range(spin_headings):
-            motion.turn_to(ctx.env, yaw0 + 2 * math.pi * k / spin_headings, on_step=t.on_step)
+            motion.turn_to(ctx.env, yaw0 + 2 * math.pi * k / spin_headings, on_step=t.on_step,
+                           kinematic=ctx.kinematic)
             t.view()
         results.append(t.result("look", True))
     todo = list(spec.receptacles)

@@ -1,9 +1,12 @@
 """Low-level base motion through the env's ``pd_base_pos`` controller.
 
 The base target advances toward each waypoint by at most ``speed_m_s * dt`` per control step
-(and the heading turns toward the direction of travel), so the base really moves under physics
-and collides with what is in its way; metres travelled are measured from the base poses the
-simulator reports, not from the waypoints.
+(and the heading turns toward the direction of travel). Physically (the default) the base really
+moves under physics and collides with what is in its way. Kinematically (``clear`` given to
+:func:`drive_along`, ``kinematic=True`` to :func:`turn_to`) each control step moves the base as
+its drive would in free space, without a physics step, wherever ``clear`` says nothing movable
+could be in the way, and under physics elsewhere (docs/design.md, "Simulation cost"). Metres
+travelled are measured from the base poses the simulator reports, not from the waypoints.
 """
 
 from __future__ import annotations
@@ -14,7 +17,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MotionResult", "base_pose", "drive_along", "hold", "step_base", "turn_to"]
+__all__ = ["NAVIGATION_MODES", "MotionResult", "base_pose", "drive_along", "hold", "step_base", "step_base_kinematic", "turn_to"]
+
+
+NAVIGATION_MODES = ("physical", "kinematic")
+"""How the skills move the base: "physical" under physics every control step; "kinematic" put
+along the planned path without physics, under physics only near movable things."""
 
 
 @dataclass(frozen=True)
@@ -66,10 +74,24 @@ def step_base(env, target: np.ndarray):
     return env.step(target.astype(np.float32))[0]
 
 
+def step_base_kinematic(env, target: np.ndarray) -> bool:
+    """One control step toward the base target without physics (the env's ``step_base_kinematic``:
+    the base moves as its drive would in free space); False where that does not apply (the env
+    has none, the GPU sim, or a wrapper that watches every step, which this would bypass): the
+    caller then steps physically."""
+    kin = getattr(env.unwrapped, "step_base_kinematic", None)
+    return kin is not None and _only_pass_through_wrappers(env) and bool(kin(target))
+
+
 def drive_along(env, waypoints: Sequence[Sequence[float]], speed_m_s: float = 1.0, turn_rad_s: float = 2.0,
                 tolerance_m: float = 0.05, max_steps: int = 5000,
-                on_step: Callable[[object], None] | None = None) -> MotionResult:
-    """Follow ``waypoints`` [(x, y), ...] with the base; ``on_step(obs)`` sees every observation."""
+                on_step: Callable[[object], None] | None = None,
+                clear: Callable[[np.ndarray], bool] | None = None) -> MotionResult:
+    """Follow ``waypoints`` [(x, y), ...] with the base; ``on_step(obs)`` sees every control step
+    (``obs`` None where no frame was rendered). ``clear``: drive kinematically, see the module
+    docstring; ``clear(xy)`` must say whether a base centred at ``xy`` touches nothing movable
+    (the waypoints already avoid the map's obstacles). A step is kinematic only where both the
+    base and its next target are clear."""
     u = env.unwrapped
     if u.control_mode != "pd_base_pos":
         raise RuntimeError(f"drive_along needs control_mode='pd_base_pos' (env has {u.control_mode!r})")
@@ -93,7 +115,10 @@ def drive_along(env, waypoints: Sequence[Sequence[float]], speed_m_s: float = 1.
                 if abs(dyaw) < math.radians(60):
                     move = min(dist, speed_m_s * dt)
                     target[:2] = target[:2] + delta / dist * move
-            obs = step_base(env, target)
+            if clear is not None and clear(last) and clear(target[:2]) and step_base_kinematic(env, target):
+                obs = None
+            else:
+                obs = step_base(env, target)
             steps += 1
             p = base_pose(env)
             travelled += float(np.linalg.norm(p[:2] - last))
@@ -108,8 +133,9 @@ def drive_along(env, waypoints: Sequence[Sequence[float]], speed_m_s: float = 1.
 
 
 def turn_to(env, yaw: float, turn_rad_s: float = 2.0, max_steps: int = 200,
-            on_step: Callable[[object], None] | None = None) -> MotionResult:
-    """Rotate the base in place to heading ``yaw``."""
+            on_step: Callable[[object], None] | None = None, kinematic: bool = False) -> MotionResult:
+    """Rotate the base in place to heading ``yaw``; ``kinematic``: without physics (the base is a
+    cylinder: turning on the spot sweeps nothing new)."""
     u = env.unwrapped
     dt = 1.0 / u.control_freq
     pose = base_pose(env)
@@ -118,7 +144,7 @@ def turn_to(env, yaw: float, turn_rad_s: float = 2.0, max_steps: int = 200,
     while steps < max_steps:
         dyaw = _wrap(yaw - target[2])
         target[2] += float(np.clip(dyaw, -turn_rad_s * dt, turn_rad_s * dt))
-        obs = step_base(env, target)
+        obs = None if kinematic and step_base_kinematic(env, target) else step_base(env, target)
         steps += 1
         if on_step is not None:
             on_step(obs)

@@ -22,6 +22,7 @@ from mopor_maniskill.core.world_model import SkillResult
 from mopor_maniskill.perception import CameraFrame, PerceptionConfig, SceneMemory, detect
 
 from . import motion
+from .motion import NAVIGATION_MODES
 from .scene import (
     OPEN_FRACTION,
     REACH_M,
@@ -29,6 +30,7 @@ from .scene import (
     clear_of_swing,
     gt_boxes,
     is_enclosure_open,
+    movable_clearance,
     occupant_at,
     open_door_footprints,
     reach_stand_points,
@@ -37,6 +39,7 @@ from .scene import (
 )
 
 __all__ = [
+    "NAVIGATION_MODES",
     "Perceiver",
     "SkillContext",
     "ViewTracker",
@@ -74,11 +77,16 @@ class SkillContext:
     ``watch`` (gt, no noise) decides what a SkillResult reports as seen. Unless
     ``render_every_step``, the context switches the env's ``render_sensors_on_step`` off and
     renders a frame only for a view it processes (the same frames, several times faster).
+    ``navigation``: one of :data:`NAVIGATION_MODES`; "kinematic" moves the base along its
+    planned path without physics wherever nothing movable is near (:mod:`.motion`).
     """
 
     def __init__(self, env, grid: M2D | None = None, perceivers: Sequence[Perceiver] = (),
                  render_every_m: float = 0.5, record_trajectory: bool = False,
-                 render_every_step: bool = False):
+                 render_every_step: bool = False, navigation: str = "physical"):
+        if navigation not in NAVIGATION_MODES:
+            raise ValueError(f"navigation must be one of {NAVIGATION_MODES}, got {navigation!r}")
+        self.navigation = navigation
         self.env = env
         if hasattr(env.unwrapped, "render_sensors_on_step"):
             env.unwrapped.render_sensors_on_step = bool(render_every_step)
@@ -94,6 +102,15 @@ class SkillContext:
         self.n_views = 0
         self.perception_s = 0.0
         """Seconds spent in :meth:`process` (perception of the views), summed."""
+
+    @property
+    def kinematic(self) -> bool:
+        """Whether the base moves kinematically where nothing movable is near."""
+        return self.navigation == "kinematic"
+
+    def clearance(self):
+        """The ``clear`` test of a kinematic drive from the scene as it stands (None: physical)."""
+        return movable_clearance(self.env) if self.kinematic else None
 
     # -------------------------------------------------------------- perception
     def process(self, obs) -> tuple[set[str], set[str]]:
@@ -228,7 +245,8 @@ def navigate(ctx: SkillContext, target, face=None, sought: Iterable[str] = (), m
     travelled, res = 0.0, None
     for attempt in range(2):  # a base snagged on a corner or a door re-plans once from where it is
         budget = min(max_steps, int(3 * path.length_m / (motion_speed_m_step(ctx))) + 200)
-        res = motion.drive_along(ctx.env, [tuple(w) for w in path.waypoints], on_step=t.on_step, max_steps=budget)
+        res = motion.drive_along(ctx.env, [tuple(w) for w in path.waypoints], on_step=t.on_step, max_steps=budget,
+                                 clear=ctx.clearance())
         travelled += res.traversal_m
         if res.reached or attempt == 1:
             break
@@ -239,7 +257,7 @@ def navigate(ctx: SkillContext, target, face=None, sought: Iterable[str] = (), m
     if face_xy is not None:
         yaw = _face_yaw(motion.base_pose(ctx.env), face_xy)
         if yaw is not None:
-            motion.turn_to(ctx.env, yaw, on_step=t.on_step)
+            motion.turn_to(ctx.env, yaw, on_step=t.on_step, kinematic=ctx.kinematic)
     t.view()
     if not res.reached:
         p = motion.base_pose(ctx.env)
@@ -410,7 +428,8 @@ def _turn_away_from(ctx: SkillContext, t: ViewTracker, rid: str) -> None:
     """Turn the base in place to face away from receptacle ``rid``'s centre."""
     cx, cy = ctx.spec.receptacle(rid).pose.transform(0.0, 0.0)
     p = motion.base_pose(ctx.env)
-    motion.turn_to(ctx.env, math.atan2(float(p[1]) - cy, float(p[0]) - cx), on_step=t.on_step)
+    motion.turn_to(ctx.env, math.atan2(float(p[1]) - cy, float(p[0]) - cx), on_step=t.on_step,
+                   kinematic=ctx.kinematic)
 
 
 def open_receptacle(ctx: SkillContext, rid: str, joint=None, sought: Iterable[str] = ()) -> SkillResult:

@@ -28,6 +28,7 @@ __all__ = [
     "enclosure_joints",
     "gt_boxes",
     "is_enclosure_open",
+    "movable_clearance",
     "object_box",
     "object_yaw",
     "occupant_at",
@@ -122,6 +123,66 @@ def swing_clearance(rec: ReceptacleSpec, xy) -> float:
             d = math.hypot(ddx, ddy)
         best = min(best, d)
     return best
+
+
+BASE_TOP_M = 0.45
+"""Height of the top of the base's collision cylinder (the URDF): a thing lower than this can be
+hit by the base."""
+
+
+def movable_clearance(env, margin_m: float = 0.05, open_min_fraction: float = 0.02):
+    """A test ``clear(xy) -> bool``: whether a base centred at ``xy`` stays ``margin_m`` clear of
+    every movable thing in the scene as it stands now, for kinematic navigation (the map the
+    drive was planned on holds walls and furniture carcasses, not these). Movable things: each
+    receptacle whose joints are not all closed (a door's whole disc around its hinge, a
+    drawer's whole travel: conservative, near an open receptacle the base is driven under
+    physics) and each object, not the held one, whose bottom lies below the base's top and
+    whose centre is not over a receptacle's footprint (there the carcass, which is on the map,
+    stands between it and the base)."""
+    u = env.unwrapped
+    spec = u.episode_spec
+    reach = AGENT_RADIUS_M + margin_m
+    discs, rects = [], []  # (x, y, r) world; (receptacle pose, x0, x1, y0, y1) local
+    for rec in spec.receptacles:
+        if not rec.articulated:
+            continue
+        q = u.receptacle_qpos(rec.id)
+        if all(float(q[i]) <= j.lower + open_min_fraction * (j.upper - j.lower) for i, j in enumerate(rec.joints)):
+            continue
+        for part, j in zip(swept_parts(rec.category, tuple(float(v) for v in rec.size)), rec.joints):
+            if part[0] == "revolute":
+                _, (hx, hy), r, *_ = part
+                wx, wy = rec.pose.transform(hx, hy)
+                discs.append((wx, wy, r + reach))
+            else:
+                _, x0, x1, front, _need = part
+                rects.append((rec.pose, x0 - reach, x1 + reach, front - j.upper - reach, front + reach))
+    held = u.held_object
+    for oid, p in u.object_positions().items():
+        size = spec.object(oid).size
+        if oid != held and float(p[2]) - size[2] / 2 < BASE_TOP_M and not _over_receptacle(spec, p):
+            discs.append((float(p[0]), float(p[1]), math.hypot(size[0], size[1]) / 2 + reach))
+    disc_arr = np.asarray(discs, dtype=float).reshape(-1, 3)
+
+    def clear(xy) -> bool:
+        x, y = float(xy[0]), float(xy[1])
+        if len(disc_arr) and bool(((disc_arr[:, 0] - x) ** 2 + (disc_arr[:, 1] - y) ** 2 < disc_arr[:, 2] ** 2).any()):
+            return False
+        for pose, x0, x1, y0, y1 in rects:
+            lx, ly = pose.inverse_transform(x, y)
+            if x0 <= lx <= x1 and y0 <= ly <= y1:
+                return False
+        return True
+
+    return clear
+
+
+def _over_receptacle(spec: EpisodeSpec, p) -> bool:
+    for rec in spec.receptacles:
+        lx, ly = rec.pose.inverse_transform(float(p[0]), float(p[1]))
+        if abs(lx) <= rec.size[0] / 2 and abs(ly) <= rec.size[1] / 2:
+            return True
+    return False
 
 
 def open_door_clearance(rec: ReceptacleSpec, xy, qpos) -> float:

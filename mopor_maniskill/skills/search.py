@@ -60,6 +60,6 @@ def look_around(ctx: SkillContext, xy, sought: Iterable[str] = (), headings: int
     t = ViewTracker(ctx)
     yaw0 = motion.base_pose(ctx.env)[2]
     for k in range(headings):
-        motion.turn_to(ctx.env, yaw0 + 2 * math.pi * k / headings, on_step=t.on_step)
+        motion.turn_to(ctx.env, yaw0 + 2 * math.pi * k / headings, on_step=t.on_step, kinematic=ctx.kinematic)
         t.view()
     return results

@@ -29,6 +29,14 @@ CAMERA_UID = "head_camera"
 CONTROL_MODES = ("pd_base_vel", "pd_base_pos")
 MAX_LINEAR_SPEED = 1.0
 MAX_ANGULAR_SPEED = 2.0
+BASE_RESPONSE = ((0.93597, -0.10771, 0.1171, 0.05465), (0.92437, -0.09784, 0.11922, 0.05425),
+                 (0.81789, 0.00033, 0.17839, 0.00339))
+"""The base's closed-loop response to ``pd_base_pos`` targets on the CPU sim, per joint (x, y,
+yaw): ``q[k+1] = a1 q[k] + a2 q[k-1] + b0 t[k+1] + b1 t[k]`` per control step, ``(a1, a2, b0,
+b1)``. Identified by ``benchmarks/base_response.py`` (held-out error per joint below 0.2 mm;
+a drive that turns and translates at once couples the joints, which this leaves out: 1-2 cm
+off along a path, see tests/sim/test_kinematic_navigation.py). Kinematic navigation moves the
+base by it. Re-identify it when the URDF's masses, the drive gains or the control rate change."""
 
 
 def _urdf_path() -> str:

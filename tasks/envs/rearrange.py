@@ -18,10 +18,13 @@ from mani_skill.utils.structs.pose import Pose
 from mopor_maniskill.core.default_episode import default_episode
 from mopor_maniskill.core.episode import EpisodeSpec, EpisodeSpecError, load_episode
 
-from ..agents.mobile_base import MoPORBase
+from ..agents.mobile_base import BASE_RESPONSE, MoPORBase
 from ..scene.apartment import ApartmentSceneBuilder, SegmentInfo, yaw_quat
 from .env_kwargs import EnvKwargError, check_env_kwargs
 from .render_backend import default_render_backend, keep_renderer_warm
+
+_BASE_RESPONSE = np.asarray(BASE_RESPONSE, dtype=np.float64)
+_BASE_RESPONSE[:, 3] += 1.0 - _BASE_RESPONSE.sum(1)  # unit gain: a base held at its target stays there
 
 SUCCESS_THRESHOLD_M = 0.10
 PHASES = ("goal", "current")
@@ -205,6 +208,45 @@ class MoPORRearrangeEnv(BaseEnv):
         self._elapsed_steps += 1
         return True
 
+    _base_last = None  # (base pose before the last control step, that step's target)
+
+    def step_base_kinematic(self, target) -> bool:
+        """One control step toward the base target ``(x, y, yaw)`` without physics, for kinematic
+        navigation (docs/design.md, "Simulation cost"): the base moves as its ``pd_base_pos``
+        drive would take it in free space (:data:`~mopor_maniskill.tasks.agents.mobile_base.BASE_RESPONSE`,
+        from the pose before and after the last control step and the last target), the drive then
+        targets ``target`` and a held object follows. Nothing resolves contacts: the caller checks
+        that the way is clear. Returns False, having done nothing, where this does not apply (GPU
+        sim, a control mode other than ``pd_base_pos``)."""
+        if self.gpu_sim_enabled or self.control_mode != "pd_base_pos":
+            return False
+        t1 = np.asarray(target, dtype=np.float64).reshape(-1)
+        if t1.shape != (3,) or not np.isfinite(t1).all():
+            raise ValueError(f"base target must be three finite numbers (x, y, yaw), got {target!r}")
+        base = self.agent.controller.controllers["base"]
+        if base.config.use_delta or base.config.interpolate:
+            return False
+        art = self.agent.robot._objs[0]
+        q1 = np.asarray(art.qpos[:3], dtype=np.float64)
+        if self._base_last is None:  # no control step since the reset: at rest, on target
+            q0, t0 = q1, q1
+        else:
+            q0, t0 = self._base_last
+        c = _BASE_RESPONSE
+        q2 = c[:, 0] * q1 + c[:, 1] * q0 + c[:, 2] * t1 + c[:, 3] * t0
+        self._base_last = (q1, t1)
+        dt = 1.0 / self.control_freq
+        art.qpos = q2.astype(np.float32)
+        art.qvel = ((q2 - q1) / dt).astype(np.float32)
+        action = t1.astype(np.float32)
+        base._step = 0
+        base._target_qpos = torch.from_numpy(action[None].copy())
+        for joint, value in zip(base.joints, action, strict=True):
+            joint._objs[0].drive_target = np.array([value], dtype=np.float32)
+        self._follow_held()
+        self._elapsed_steps += 1
+        return True
+
     # ------------------------------------------------------------------ ManiSkill hooks
     def _get_obs_with_sensor_data(self, info: dict, apply_texture_transforms: bool = True) -> dict:
         if self._in_step and not self.render_sensors_on_step and self._last_sensor_obs is not None:
@@ -237,6 +279,7 @@ class MoPORRearrangeEnv(BaseEnv):
 
     def _initialize_episode(self, env_idx: torch.Tensor, options: dict):
         self._held = None
+        self._base_last = None
         self.scene_builder.initialize(self._phase)
         s = self._spec.agent_start
         self.agent.robot.set_qpos(torch.tensor([[s.x, s.y, s.yaw]], dtype=torch.float32))
@@ -258,6 +301,11 @@ class MoPORRearrangeEnv(BaseEnv):
         return CameraConfig("top_down", pose, 512, 512, fov, 0.1, height + 5.0)
 
     def _before_control_step(self):
+        if not self.gpu_sim_enabled and self.control_mode == "pd_base_pos":
+            # what a kinematic step continues from: the pose before this step and its target
+            base = self.agent.controller.controllers["base"]
+            self._base_last = (np.asarray(self.agent.robot._objs[0].qpos[:3], dtype=np.float64),
+                               np.asarray([float(j._objs[0].drive_target[0]) for j in base.joints]))
         self._follow_held()
 
     def _after_simulation_step(self):
