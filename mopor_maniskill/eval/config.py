@@ -49,7 +49,10 @@ class EvalConfig:
 
 
 def config_hash(config: EvalConfig) -> str:
-    """Short stable hash of the settings that change results (not where videos go)."""
+    """Short stable hash of the settings that change results (not where videos go; physical
+    navigation hashes as before the setting existed, so earlier runs still resume)."""
     d = config.to_dict()
     d.pop("video_dir", None)
+    if d.get("navigation") == "physical":  # the mode every run had before there was a choice
+        d.pop("navigation")
     return hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:10]
