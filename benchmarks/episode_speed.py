@@ -12,6 +12,7 @@ own Python (navigate, open/close, pick, place, look) and ``other``.
 
     .venv/bin/python benchmarks/episode_speed.py [--splits multi-10-po multi-40-po] [--episodes 1] [--seed 7]
     .venv/bin/python benchmarks/episode_speed.py --against /path/to/old/checkout   # ratios old/new
+    .venv/bin/python benchmarks/episode_speed.py --navigation physical kinematic --against OLD
 
 ``--against DIR`` runs this same script with ``DIR``'s code (``DIR/.venv/bin/python``, whose
 editable install imports ``DIR``; a git worktree of an old commit does) episode by episode, alternating with this checkout, so both see
@@ -200,7 +201,10 @@ def warm_up(state: dict) -> float:
     env.close()
     shared = None
     for mod_name, attr in (("mopor_maniskill.eval.searchers", "shared_uodm"), ("mopor_maniskill.eval.runner", "_uodm")):
-        shared = getattr(importlib.import_module(mod_name), attr, None)
+        try:
+            shared = getattr(importlib.import_module(mod_name), attr, None)
+        except ImportError:  # an older checkout's layout
+            continue
         if shared is not None:
             break
     if shared is not None:
@@ -275,19 +279,22 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--method", default="ours")
     ap.add_argument("--camera", type=int, default=128)
-    ap.add_argument("--navigation", default="physical", choices=("physical", "kinematic"),
-                    help="this checkout's navigation mode (the --against side always drives physically)")
+    ap.add_argument("--navigation", nargs="+", default=["physical"], choices=("physical", "kinematic"),
+                    help="this checkout's navigation mode(s), one process each (the --against side drives physically)")
     ap.add_argument("--against", default="", help="an old checkout (with .venv) to measure against")
     ap.add_argument("--json", default="", help="also write every result here")
     ap.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.serve:
+        a.navigation = a.navigation[0]
         serve(a)
         return
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    sides = [Side("new", here, a, a.navigation)] + ([Side("old", os.path.abspath(a.against), a)] if a.against else [])
-    print(f"method={a.method} seed={a.seed} camera={a.camera} navigation={a.navigation} torch_threads=1; warm-up "
-          "(renderer, UODM: once per process, not in the episodes): " + ", ".join(f"{s.name} {s.warm_up_s:.1f} s" for s in sides))
+    sides = [Side(f"new {nav}", here, a, nav) for nav in a.navigation]
+    if a.against:
+        sides.append(Side("old", os.path.abspath(a.against), a))
+    print(f"method={a.method} seed={a.seed} camera={a.camera} torch_threads=1; warm-up (renderer, UODM: once per "
+          "process, not in the episodes): " + ", ".join(f"{s.name} {s.warm_up_s:.1f} s" for s in sides))
     results = []
     for split in a.splits:
         for i in range(a.episodes):
@@ -295,20 +302,20 @@ def main() -> None:
             results.append({"split": split, "index": i, **rs})
             for s in sides:
                 print_profile(rs[s.name], s.name)
-            if "old" in rs:
-                o, n = rs["old"], rs["new"]
+            for name in (n for n in rs if n != "old" and "old" in rs):
+                o, n = rs["old"], rs[name]
                 same = o["success"] == n["success"]
-                print(f"  {split} #{i}: new/old wall {n['wall_s'] / o['wall_s']:.3f} "
+                print(f"  {split} #{i}: {name}/old wall {n['wall_s'] / o['wall_s']:.3f} "
                       f"({n['wall_s']:.1f} / {o['wall_s']:.1f} s); success {'same' if same else 'DIFFERS'}; "
                       f"TTL {n['ttl_m']:.3f} vs {o['ttl_m']:.3f} m")
     for s in sides:
         s.close()
     for split in a.splits:
         rs = [r for r in results if r["split"] == split]
-        line = f"{split}: mean wall new {sum(r['new']['wall_s'] for r in rs) / len(rs):.1f} s"
+        mean = {s.name: sum(r[s.name]["wall_s"] for r in rs) / len(rs) for s in sides}
+        line = f"{split}: mean wall " + ", ".join(f"{k} {v:.1f} s" for k, v in mean.items())
         if a.against:
-            old = sum(r["old"]["wall_s"] for r in rs) / len(rs)
-            line += f", old {old:.1f} s, ratio new/old {sum(r['new']['wall_s'] for r in rs) / len(rs) / old:.3f}"
+            line += "; ratio to old " + ", ".join(f"{k} {v / mean['old']:.3f}" for k, v in mean.items() if k != "old")
         print(line)
     if a.json:
         with open(a.json, "w") as f:
