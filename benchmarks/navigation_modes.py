@@ -42,7 +42,7 @@ def compare(phys: dict, kin: dict, tolerance: float) -> tuple[list[str], dict]:
             g[2], g[3] = rel, key
         g[4].append(signed)
         if not same or rel > tolerance:
-            bad.append(f"  {key}: success {p['success']} -> {k['success']}, TTL {a:.2f} -> {b:.2f} m ({rel:+.1%}), "
+            bad.append(f"  {key}: success {p['success']} -> {k['success']}, TTL {a:.2f} -> {b:.2f} m ({signed:+.1%}), "
                        f"steps {p['n_steps']} -> {k['n_steps']}, searches {p['n_search_attempts']} -> "
                        f"{k['n_search_attempts']}")
     return bad, dict(groups)
