@@ -99,6 +99,8 @@ register(Method("ours-gt", "gt", "uodm", "dsg-cql", "ours with ground-truth perc
 register(Method("ours-rs", "rgbd", "random", "dsg-cql", "ours with uniformly random receptacle search"))
 register(Method("ours-ge", "rgbd", "coverage", "dsg-cql",
                 "ours with coverage exploration instead of UODM; never opens a receptacle"))
+register(Method("ours-prior", "rgbd", "prior", "dsg-cql",
+                "ours with UODM replaced by the object-blind receptacle prior (Housekeep train means)"))
 register(Method("ours-hp", "rgbd", "uodm", "hp", "ours with the greedy planner (agent->object + object->goal)"))
 register(Method("oracle", "gt", "oracle", "oracle",
                 "full knowledge of every object; the optimal order, executed by the same skills"))

@@ -124,6 +124,10 @@ class UODMSearch(ReceptacleSearch):
     def __init__(self):
         self.scores: dict[str, dict[str, float]] = {}
 
+    def scorer(self):
+        """What ranks the receptacles (``rank_receptacles_batch``): the shipped UODM."""
+        return shared_uodm()
+
     def start(self, episode) -> None:
         from mopor_maniskill.policies.uodm import ReceptacleCandidate
 
@@ -137,7 +141,7 @@ class UODMSearch(ReceptacleSearch):
         cands = [ReceptacleCandidate(room_type.get(r.room, r.room), r.category, r.receptacle_id)
                  for r in episode.receptacles]
         if cands:
-            for label, ranked in zip(labels, shared_uodm().rank_receptacles_batch(labels, cands)):
+            for label, ranked in zip(labels, self.scorer().rank_receptacles_batch(labels, cands)):
                 self.scores[label] = dict(ranked)
         episode.outcome.planning_s += time.perf_counter() - t
 
@@ -287,3 +291,6 @@ def make_searcher(name: str) -> SearchStrategy:
     if ":" in name:
         return load_object(name)()
     raise MethodError(f"unknown search strategy {name!r}; known: {searcher_names()} (or module:Class)")
+
+
+from . import prior_search  # noqa: F401  registers "prior" (ours-prior's search)

@@ -29,15 +29,19 @@ from .model import (
     UODMCheckpointError,
     UODMConfig,
 )
+from .prior import SHIPPED_PRIOR, PriorLabelError, ReceptaclePrior
 
 __all__ = [
     "DEFAULT_ENCODER",
+    "SHIPPED_PRIOR",
     "SHIPPED_WEIGHTS",
     "UODM",
     "EmbeddingCacheWarning",
     "EncoderError",
     "PairScores",
+    "PriorLabelError",
     "ReceptacleCandidate",
+    "ReceptaclePrior",
     "TextEncoder",
     "UODMCheckpointError",
     "UODMConfig",

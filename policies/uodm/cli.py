@@ -3,6 +3,7 @@
 mopor uodm train --data CSV --out DIR      train on object_split=train, select on val
 mopor uodm score --pairs IN.csv --out OUT.csv
 mopor uodm eval  --data CSV --split val
+mopor uodm prior --data CSV --out FILE    the object-blind receptacle prior of the train objects
 """
 
 from __future__ import annotations
@@ -17,10 +18,11 @@ import tyro
 
 from mopor_maniskill.core.output_paths import OutputPathError, check_output_dir, check_output_file
 
-from .data import UODMDataError, read_amt, read_pairs, split_rows
+from .data import SCORE_TARGETS, UODMDataError, read_amt, read_pairs, split_rows
 from .encoder import EncoderError, TextEncoder
 from .evaluate import evaluate_all, format_table, ranking_metrics, train_prior_scores
 from .model import UODM, UODMCheckpointError, UODMConfig
+from .prior import PriorLabelError, build_prior
 from .train import TrainConfig, cross_validate, train_uodm
 from .vocabulary import describe_unknown
 
@@ -30,6 +32,7 @@ subcommands:
   train  train the Filter and Ranking Networks on the AMT CSV (object_split train, early stop on val)
   score  score (object, room, receptacle) rows of a CSV; writes the rows with a 'score' column
   eval   NDCG@5 and top-1-probable rate of a model on one object split, beside baselines
+  prior  write the object-blind receptacle prior (each room-receptacle's mean over the train objects)
 
 Run 'mopor uodm <subcommand> --help' for its options."""
 
@@ -84,6 +87,34 @@ class EvalArgs:
     """Cut-off of NDCG@k."""
     no_disk_cache: bool = False
     """Do not read or write the on-disk embedding cache."""
+
+
+@dataclass(frozen=True)
+class PriorArgs:
+    """Write the object-blind receptacle prior: each (room, receptacle) pair's mean relevance over
+    the objects of one split (the ``ours-prior`` scorer; shipped as policies/weights/uodm_prior.json)."""
+
+    data: Path
+    """The Housekeep AMT CSV."""
+    out: Path
+    """Output JSON file."""
+    split: str = "train"
+    """object_split whose objects the means are over."""
+    target: str = "inverse_rank"
+    """The relevance averaged: inverse_rank, misplaced or misplaced_first."""
+
+
+def _prior(args: PriorArgs) -> int:
+    check_output_file(args.out, "--out")
+    if args.target not in SCORE_TARGETS:
+        print(f"mopor uodm prior: unknown --target {args.target!r}; known: {', '.join(SCORE_TARGETS)}",
+              file=sys.stderr)
+        return 2
+    prior = build_prior(read_amt(args.data), args.split, args.target)
+    path = prior.save(args.out)
+    print(f"wrote {path}: {len(prior.pairs)} room-receptacle pairs, mean {args.target} over "
+          f"{prior.n_objects} {args.split} objects")
+    return 0
 
 
 def _train(args: TrainArgs) -> int:
@@ -173,6 +204,7 @@ SUBCOMMANDS = {
     "train": (TrainArgs, _train),
     "score": (ScoreArgs, _score),
     "eval": (EvalArgs, _eval),
+    "prior": (PriorArgs, _prior),
 }
 
 
@@ -192,7 +224,7 @@ def main(argv: list[str] | None = None) -> int:
     except OutputPathError as e:  # a bad argument, refused before any work
         print(f"mopor uodm {name}: error: {e}", file=sys.stderr)
         return 2
-    except (UODMDataError, UODMCheckpointError, EncoderError) as e:
+    except (UODMDataError, UODMCheckpointError, EncoderError, PriorLabelError) as e:
         print(f"mopor uodm {name}: error: {e}", file=sys.stderr)
         return 1
 

@@ -167,7 +167,54 @@ class PairScores:
     score: np.ndarray
 
 
-class UODM:
+class ReceptacleRanker:
+    """The ranking calls a searcher uses, from a subclass's ``score_pairs(objects, rooms,
+    receptacles) -> scores`` (higher = more probable): UODM and the object-blind prior
+    (:class:`~.prior.ReceptaclePrior`) both offer them."""
+
+    def score_pairs(
+        self, objects: Sequence[str], rooms: Sequence[str], receptacles: Sequence[str]
+    ) -> np.ndarray:
+        raise NotImplementedError
+
+    def score_matrix(
+        self, object_labels: Sequence[str], receptacles: Sequence[ReceptacleCandidate]
+    ) -> np.ndarray:
+        """Scores ``[len(object_labels), len(receptacles)]`` for every object × receptacle."""
+        n_o, n_r = len(object_labels), len(receptacles)
+        if n_o == 0 or n_r == 0:
+            return np.zeros((n_o, n_r))
+        objs = [o for o in object_labels for _ in range(n_r)]
+        rooms = [rc.room for rc in receptacles] * n_o
+        cats = [rc.category for rc in receptacles] * n_o
+        return self.score_pairs(objs, rooms, cats).reshape(n_o, n_r)
+
+    def rank_receptacles_batch(
+        self, object_labels: Sequence[str], receptacles: Sequence[ReceptacleCandidate]
+    ) -> list[list[tuple[str, float]]]:
+        """For each object label, the receptacles as ``(id, score)``, most probable first.
+
+        Ties keep the input order of ``receptacles``. Receptacle ids must be unique.
+        """
+        ids = [rc.id for rc in receptacles]
+        if len(set(ids)) != len(ids):
+            dup = sorted({i for i in ids if ids.count(i) > 1})
+            raise ValueError(f"duplicate receptacle ids: {dup}")
+        scores = self.score_matrix(object_labels, receptacles)
+        out = []
+        for row in scores:
+            order = np.argsort(-row, kind="stable")
+            out.append([(ids[j], float(row[j])) for j in order])
+        return out
+
+    def rank_receptacles(
+        self, object_label: str, receptacles: Sequence[ReceptacleCandidate]
+    ) -> list[tuple[str, float]]:
+        """The receptacles as ``(id, score)``, most probable place for ``object_label`` first."""
+        return self.rank_receptacles_batch([object_label], receptacles)[0]
+
+
+class UODM(ReceptacleRanker):
     """Unseen Object Discovery Method: ranks room-receptacles for an object label.
 
     Build with :meth:`load` (shipped weights by default). Any labels work, including ones never
@@ -308,42 +355,6 @@ class UODM:
         """Final score per pair (higher = more probable; implausible pairs are negative)."""
         return self.predict_pairs(objects, rooms, receptacles).score
 
-    def score_matrix(
-        self, object_labels: Sequence[str], receptacles: Sequence[ReceptacleCandidate]
-    ) -> np.ndarray:
-        """Scores ``[len(object_labels), len(receptacles)]`` for every object × receptacle."""
-        n_o, n_r = len(object_labels), len(receptacles)
-        if n_o == 0 or n_r == 0:
-            return np.zeros((n_o, n_r))
-        objs = [o for o in object_labels for _ in range(n_r)]
-        rooms = [rc.room for rc in receptacles] * n_o
-        cats = [rc.category for rc in receptacles] * n_o
-        return self.score_pairs(objs, rooms, cats).reshape(n_o, n_r)
-
-    def rank_receptacles_batch(
-        self, object_labels: Sequence[str], receptacles: Sequence[ReceptacleCandidate]
-    ) -> list[list[tuple[str, float]]]:
-        """For each object label, the receptacles as ``(id, score)``, most probable first.
-
-        Ties keep the input order of ``receptacles``. Receptacle ids must be unique.
-        """
-        ids = [rc.id for rc in receptacles]
-        if len(set(ids)) != len(ids):
-            dup = sorted({i for i in ids if ids.count(i) > 1})
-            raise ValueError(f"duplicate receptacle ids: {dup}")
-        scores = self.score_matrix(object_labels, receptacles)
-        out = []
-        for row in scores:
-            order = np.argsort(-row, kind="stable")
-            out.append([(ids[j], float(row[j])) for j in order])
-        return out
-
-    def rank_receptacles(
-        self, object_label: str, receptacles: Sequence[ReceptacleCandidate]
-    ) -> list[tuple[str, float]]:
-        """The receptacles as ``(id, score)``, most probable place for ``object_label`` first."""
-        return self.rank_receptacles_batch([object_label], receptacles)[0]
-
 
 def read_checkpoint(path: Path) -> tuple[UODMConfig, dict, dict, dict]:
     """Read and check a UODM checkpoint: ``(config, filter_state, ranking_state, train_info)``."""
@@ -391,6 +402,7 @@ __all__ = [
     "PairScores",
     "RankingNetwork",
     "ReceptacleCandidate",
+    "ReceptacleRanker",
     "UODMCheckpointError",
     "UODMConfig",
     "combine_scores",
