@@ -132,12 +132,11 @@ def _train(args: TrainArgs) -> int:
     print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)")
     if args.cv_folds:
         folds = cross_validate(rows, args.cv_folds, model_cfg, cfg, encoder=encoder)
-        nd = np.array([m.ndcg for m in folds])
-        t1 = np.array([m.top1_probable for m in folds])
-        print(
-            f"{args.cv_folds}-fold held-out train objects: NDCG@5 {nd.mean():.4f} ± {nd.std():.4f}  "
-            f"top1-probable {t1.mean():.4f}"
-        )
+        print(f"{args.cv_folds}-fold held-out train objects (the same folds for every row):")
+        for name in folds[0]:
+            nd = np.array([f[name].ndcg for f in folds])
+            t1 = np.array([f[name].top1_probable for f in folds])
+            print(f"  {name:<18} NDCG@5 {nd.mean():.4f} ± {nd.std():.4f}  top1-probable {t1.mean():.4f}")
     return 0
 
 

@@ -41,6 +41,12 @@ def receptacle_phrase(room: str, receptacle: str) -> str:
     return f"{words(receptacle)} in the {words(room)}"
 
 
+def pair_phrase(obj: str, room: str, receptacle: str) -> str:
+    """The whole (object, room, receptacle) triple as one text, e.g. ``'towel in the sink in the
+    bathroom'``: the feature term ``t`` embeds it, so the encoder itself relates the three."""
+    return f"{words(obj)} in the {receptacle_phrase(room, receptacle)}"
+
+
 @dataclass(frozen=True)
 class AMTRow:
     """One annotated object-room-receptacle triple of the Housekeep AMT data."""

@@ -1,8 +1,9 @@
 """UODM networks, features, checkpoints and the planner-facing ranking calls.
 
-A pair (object, room, receptacle) is described by the encoder embeddings of four texts: the
-object label ``o``, the room ``r``, the receptacle category ``c`` and the phrase
-``"<receptacle> in the <room>"`` ``p``. Its feature vector concatenates the terms named in
+A pair (object, room, receptacle) is described by the encoder embeddings of up to five texts: the
+object label ``o``, the room ``r``, the receptacle category ``c``, the phrase
+``"<receptacle> in the <room>"`` ``p`` and the whole triple ``"<object> in the <receptacle> in
+the <room>"`` ``t`` (:func:`~.data.pair_phrase`; one text per pair, so it costs N × M embeddings). Its feature vector concatenates the terms named in
 ``UODMConfig.features`` (``o``, ``r``, ``c``, ``p`` and elementwise products such as ``o*p``),
 so a scene with N objects and M receptacles needs N + M-ish embeddings, not N × M.
 
@@ -24,14 +25,14 @@ import numpy as np
 import torch
 from torch import nn
 
-from .data import canonical_receptacle, canonical_room, receptacle_phrase, words
+from .data import canonical_receptacle, canonical_room, pair_phrase, receptacle_phrase, words
 from .encoder import DEFAULT_ENCODER, TextEncoder, default_cache_dir
 from .vocabulary import Vocabulary, catalog_vocabulary, read_sidecar, unknown_labels
 
 CHECKPOINT_FORMAT = "mopor-uodm"
 CHECKPOINT_VERSION = 1
 SHIPPED_WEIGHTS = Path(__file__).resolve().parent.parent / "weights" / "uodm.pt"
-FEATURE_TERMS = ("o", "r", "c", "p", "o*r", "o*c", "o*p", "o.r", "o.c", "o.p")
+FEATURE_TERMS = ("o", "r", "c", "p", "t", "o*r", "o*c", "o*p", "o*t", "o.r", "o.c", "o.p", "o.t")
 DEFAULT_FEATURES = ("o", "r", "c", "p", "o*r", "o*c", "o*p")
 
 
@@ -124,26 +125,32 @@ class RankingNetwork(nn.Module):
         return torch.sigmoid(self.net(x).squeeze(-1))
 
 
-def compose_features(terms: Sequence[str], o, r, c, p):
+def uses_triple(terms: Sequence[str]) -> bool:
+    """Whether the feature terms need the per-pair triple embedding ``t``."""
+    return any("t" in t.replace(".", " ").replace("*", " ").split() for t in terms)
+
+
+def compose_features(terms: Sequence[str], o, r, c, p, t=None):
     """Concatenate feature terms for rows of embeddings (all ``[n, d]``) → ``[n, input_dim]``.
 
-    Works on numpy arrays (scoring) and torch tensors (training) alike.
+    Works on numpy arrays (scoring) and torch tensors (training) alike. ``t`` (the triple
+    embeddings) is needed only by terms that name it.
     """
-    parts = {"o": o, "r": r, "c": c, "p": p}
+    parts = {"o": o, "r": r, "c": c, "p": p, "t": t}
     cols = []
-    for t in terms:
-        if "*" in t:
-            a, b = t.split("*")
+    for term in terms:
+        if "*" in term:
+            a, b = term.split("*")
             cols.append(parts[a] * parts[b])
-        elif "." in t:  # embeddings have unit norm: the dot product is the cosine similarity
-            a, b = t.split(".")
+        elif "." in term:  # embeddings have unit norm: the dot product is the cosine similarity
+            a, b = term.split(".")
             cols.append(
                 (parts[a] * parts[b]).sum(1, keepdims=True)
                 if not isinstance(o, torch.Tensor)
                 else (parts[a] * parts[b]).sum(1, keepdim=True)
             )
         else:
-            cols.append(parts[t])
+            cols.append(parts[term])
     if isinstance(o, torch.Tensor):
         return torch.cat(cols, dim=1)
     return np.concatenate(cols, axis=1).astype(np.float32, copy=False)
@@ -316,11 +323,13 @@ class UODM(ReceptacleRanker):
         texts_r = [words(x) for x in rooms]
         texts_c = [words(x) for x in receptacles]
         texts_p = [receptacle_phrase(r, c) for r, c in zip(rooms, receptacles)]
-        uniq = sorted(set(texts_o) | set(texts_r) | set(texts_c) | set(texts_p))
+        texts_t = ([pair_phrase(o, r, c) for o, r, c in zip(objects, rooms, receptacles)]
+                   if uses_triple(self.config.features) else [])
+        uniq = sorted(set(texts_o) | set(texts_r) | set(texts_c) | set(texts_p) | set(texts_t))
         emb = dict(zip(uniq, self.encoder.embed(uniq)))
-        take = lambda ts: np.stack([emb[t] for t in ts])
+        take = lambda ts: np.stack([emb[t] for t in ts]) if ts else None
         return compose_features(
-            self.config.features, take(texts_o), take(texts_r), take(texts_c), take(texts_p)
+            self.config.features, take(texts_o), take(texts_r), take(texts_c), take(texts_p), take(texts_t)
         )
 
     def _run(self, x: np.ndarray) -> PairScores:
@@ -408,4 +417,5 @@ __all__ = [
     "combine_scores",
     "compose_features",
     "read_checkpoint",
+    "uses_triple",
 ]

@@ -22,6 +22,7 @@ from .data import (
     ROOM_SYNONYMS,
     SCORE_TARGETS,
     AMTRow,
+    pair_phrase,
     ranking_target,
     read_amt,
     receptacle_phrase,
@@ -30,7 +31,15 @@ from .data import (
 )
 from .encoder import DEFAULT_ENCODER, TextEncoder
 from .evaluate import RankingMetrics, ranking_metrics
-from .model import UODM, FilterNetwork, RankingNetwork, UODMConfig, combine_scores, compose_features
+from .model import (
+    UODM,
+    FilterNetwork,
+    RankingNetwork,
+    UODMConfig,
+    combine_scores,
+    compose_features,
+    uses_triple,
+)
 from .vocabulary import Vocabulary
 
 
@@ -91,7 +100,8 @@ def _variants(label: str, table: dict[str, tuple[str, ...]]) -> list[str]:
 class _PairSet:
     """Index arrays for a set of AMT rows, with the synonym variants of each room and receptacle."""
 
-    def __init__(self, rows: Sequence[AMTRow], table: _EmbeddingTable, target: str = "inverse_rank"):
+    def __init__(self, rows: Sequence[AMTRow], table: _EmbeddingTable, target: str = "inverse_rank",
+                 triple: bool = False):
         self.rows = list(rows)
         self.obj = table.idx([words(r.object) for r in rows])
         self.target_probable = torch.tensor(
@@ -100,7 +110,8 @@ class _PairSet:
         self.target_score = torch.tensor(
             [ranking_target(r, target) for r in rows], dtype=torch.float32
         )
-        # Variant v of a row: (room text idx, receptacle text idx, phrase idx). Variant 0 = original.
+        # Variant v of a row: (room text idx, receptacle text idx, phrase idx, triple idx or -1).
+        # Variant 0 = original.
         self.variants: list[np.ndarray] = []
         for r in rows:
             opts = [
@@ -108,6 +119,7 @@ class _PairSet:
                     table.index[words(rv)],
                     table.index[words(cv)],
                     table.index[receptacle_phrase(rv, cv)],
+                    table.index[pair_phrase(r.object, rv, cv)] if triple else -1,
                 )
                 for rv in _variants(r.room, ROOM_SYNONYMS)
                 for cv in _variants(r.receptacle, RECEPTACLE_SYNONYMS)
@@ -121,7 +133,7 @@ class _PairSet:
 
     def sample(self, rng: np.random.Generator, prob: float) -> np.ndarray:
         """Per row, the original labels or (with ``prob`` each) a synonym room / receptacle."""
-        out = np.empty((len(self.rows), 3), dtype=np.int64)
+        out = np.empty((len(self.rows), 4), dtype=np.int64)
         for i, (v, nr, nc) in enumerate(
             zip(self.variants, self.n_room_variants, self.n_rec_variants)
         ):
@@ -131,8 +143,9 @@ class _PairSet:
         return out
 
 
-def texts_for(rows: Sequence[AMTRow]) -> set[str]:
-    """Every text the training and evaluation of ``rows`` embeds (synonyms included)."""
+def texts_for(rows: Sequence[AMTRow], triple: bool = False) -> set[str]:
+    """Every text the training and evaluation of ``rows`` embeds (synonyms included; with
+    ``triple``, the whole-triple phrase of every variant too)."""
     texts: set[str] = set()
     for r in rows:
         texts.add(words(r.object))
@@ -141,6 +154,8 @@ def texts_for(rows: Sequence[AMTRow]) -> set[str]:
             for cv in _variants(r.receptacle, RECEPTACLE_SYNONYMS):
                 texts.add(words(cv))
                 texts.add(receptacle_phrase(rv, cv))
+                if triple:
+                    texts.add(pair_phrase(r.object, rv, cv))
     return texts
 
 
@@ -155,7 +170,8 @@ def _features(
     o = m[obj]
     if noise is not None:
         o = o + noise
-    return compose_features(cfg.features, o, m[rcp[:, 0]], m[rcp[:, 1]], m[rcp[:, 2]])
+    t = m[rcp[:, 3]] if uses_triple(cfg.features) else None
+    return compose_features(cfg.features, o, m[rcp[:, 0]], m[rcp[:, 1]], m[rcp[:, 2]], t)
 
 
 def _scores(cfg: UODMConfig, fnet: nn.Module, rnet: nn.Module, x: torch.Tensor) -> np.ndarray:
@@ -206,9 +222,10 @@ def _train(rows, model_cfg, cfg, encoder, log) -> TrainResult:
         model_cfg = replace(model_cfg, encoder_dim=encoder.dim)
     model_cfg = replace(model_cfg, encoder=encoder.name)
 
-    table = _EmbeddingTable(encoder, texts_for(train_rows) | texts_for(val_rows))
-    train_set = _PairSet(train_rows, table, cfg.score_target)
-    val_set = _PairSet(val_rows, table, cfg.score_target)
+    triple = uses_triple(model_cfg.features)
+    table = _EmbeddingTable(encoder, texts_for(train_rows, triple) | texts_for(val_rows, triple))
+    train_set = _PairSet(train_rows, table, cfg.score_target, triple)
+    val_set = _PairSet(val_rows, table, cfg.score_target, triple)
     x_val = _features(model_cfg, table, val_set.obj, val_set.original())
     log(
         f"[uodm] {len({r.object for r in train_rows})} train objects ({len(train_rows)} pairs), "
@@ -306,12 +323,18 @@ def cross_validate(
     cfg: TrainConfig | None = None,
     encoder: TextEncoder | None = None,
     log: Callable[[str], None] | None = print,
-) -> list[RankingMetrics]:
+) -> list[dict[str, RankingMetrics]]:
     """Held-out figures not touched by model selection: K folds over the training objects.
 
     Fold i trains on the other training objects, early-stops on the val split as usual, and is
-    scored on its own held-out training objects. Returns one :class:`RankingMetrics` per fold.
+    scored on its own held-out training objects, beside two baselines in the same fold: the
+    object-blind prior of the fold's training objects (``prior``, :mod:`.prior`) and the
+    encoder's zero-shot cosine (``zero_shot_cosine``). Returns one dict of
+    :class:`RankingMetrics` per fold, keyed ``uodm``, ``prior``, ``zero_shot_cosine``.
     """
+    from .evaluate import zero_shot_scores
+    from .prior import ReceptaclePrior
+
     if folds < 2:
         raise ValueError(f"folds must be ≥ 2, got {folds}")
     log = log or (lambda s: None)
@@ -328,13 +351,18 @@ def cross_validate(
             fold_rows, model_cfg, replace(cfg, max_train_objects=0), encoder=encoder, log=None
         )
         test = [r for r in fold_rows if r.object_split == "heldout"]
-        scores = res.model.score_pairs(
-            [r.object for r in test], [r.room for r in test], [r.receptacle for r in test]
-        )
-        m = ranking_metrics(test, scores, target=cfg.score_target)
+        labels = ([r.object for r in test], [r.room for r in test], [r.receptacle for r in test])
+        prior = ReceptaclePrior.from_rows([r for r in fold_rows if r.object_split == cfg.train_split],
+                                          cfg.score_target)
+        m = {
+            "uodm": ranking_metrics(test, res.model.score_pairs(*labels), target=cfg.score_target),
+            "prior": ranking_metrics(test, prior.score_pairs(*labels), target=cfg.score_target),
+            "zero_shot_cosine": ranking_metrics(test, zero_shot_scores(test, encoder), target=cfg.score_target),
+        }
         log(
-            f"[uodm] fold {i + 1}/{folds}: {m.n_objects} held-out train objects  NDCG@5 {m.ndcg:.4f}  "
-            f"top1-probable {m.top1_probable:.3f}  (val {res.val.ndcg:.4f}, epoch {res.best_epoch})"
+            f"[uodm] fold {i + 1}/{folds}: {m['uodm'].n_objects} held-out train objects  NDCG@5 uodm "
+            f"{m['uodm'].ndcg:.4f}  prior {m['prior'].ndcg:.4f}  zero-shot {m['zero_shot_cosine'].ndcg:.4f}  "
+            f"top1-probable {m['uodm'].top1_probable:.3f}  (val {res.val.ndcg:.4f}, epoch {res.best_epoch})"
         )
         out.append(m)
     return out
