@@ -51,11 +51,11 @@ def ranking_metrics(rows: Sequence[AMTRow], scores: np.ndarray, k: int = 5,
 
 
 def random_metrics(
-    rows: Sequence[AMTRow], k: int = 5, n_draws: int = 200, seed: int = 0
+    rows: Sequence[AMTRow], k: int = 5, n_draws: int = 200, seed: int = 0, target: str = "inverse_rank"
 ) -> RankingMetrics:
     """Expected metrics of a uniformly random ranking (mean over ``n_draws`` seeded draws)."""
     rng = np.random.default_rng(seed)
-    draws = [ranking_metrics(rows, rng.random(len(rows)), k) for _ in range(n_draws)]
+    draws = [ranking_metrics(rows, rng.random(len(rows)), k, target) for _ in range(n_draws)]
     return RankingMetrics(
         float(np.mean([d.ndcg for d in draws])),
         float(np.mean([d.top1_probable for d in draws])),

@@ -114,12 +114,15 @@ class _PairSet:
         # Variant 0 = original.
         self.variants: list[np.ndarray] = []
         for r in rows:
+            # the triple always reads the row's own (Housekeep) labels: scoring maps every synonym
+            # onto them before it embeds anything, so a synonym's triple is never asked for
+            triple_idx = table.index[pair_phrase(r.object, r.room, r.receptacle)] if triple else -1
             opts = [
                 (
                     table.index[words(rv)],
                     table.index[words(cv)],
                     table.index[receptacle_phrase(rv, cv)],
-                    table.index[pair_phrase(r.object, rv, cv)] if triple else -1,
+                    triple_idx,
                 )
                 for rv in _variants(r.room, ROOM_SYNONYMS)
                 for cv in _variants(r.receptacle, RECEPTACLE_SYNONYMS)
@@ -145,17 +148,17 @@ class _PairSet:
 
 def texts_for(rows: Sequence[AMTRow], triple: bool = False) -> set[str]:
     """Every text the training and evaluation of ``rows`` embeds (synonyms included; with
-    ``triple``, the whole-triple phrase of every variant too)."""
+    ``triple``, each row's whole-triple phrase, in its own labels only)."""
     texts: set[str] = set()
     for r in rows:
         texts.add(words(r.object))
+        if triple:
+            texts.add(pair_phrase(r.object, r.room, r.receptacle))
         for rv in _variants(r.room, ROOM_SYNONYMS):
             texts.add(words(rv))
             for cv in _variants(r.receptacle, RECEPTACLE_SYNONYMS):
                 texts.add(words(cv))
                 texts.add(receptacle_phrase(rv, cv))
-                if triple:
-                    texts.add(pair_phrase(r.object, rv, cv))
     return texts
 
 
@@ -329,10 +332,11 @@ def cross_validate(
     Fold i trains on the other training objects, early-stops on the val split as usual, and is
     scored on its own held-out training objects, beside two baselines in the same fold: the
     object-blind prior of the fold's training objects (``prior``, :mod:`.prior`) and the
-    encoder's zero-shot cosine (``zero_shot_cosine``). Returns one dict of
-    :class:`RankingMetrics` per fold, keyed ``uodm``, ``prior``, ``zero_shot_cosine``.
+    encoder's zero-shot cosine (``zero_shot_cosine``), and a random ranking (``random``). Returns
+    one dict of :class:`RankingMetrics` per fold, keyed ``uodm``, ``prior``, ``zero_shot_cosine``,
+    ``random``.
     """
-    from .evaluate import zero_shot_scores
+    from .evaluate import random_metrics, zero_shot_scores
     from .prior import ReceptaclePrior
 
     if folds < 2:
@@ -358,6 +362,7 @@ def cross_validate(
             "uodm": ranking_metrics(test, res.model.score_pairs(*labels), target=cfg.score_target),
             "prior": ranking_metrics(test, prior.score_pairs(*labels), target=cfg.score_target),
             "zero_shot_cosine": ranking_metrics(test, zero_shot_scores(test, encoder), target=cfg.score_target),
+            "random": random_metrics(test, target=cfg.score_target),
         }
         log(
             f"[uodm] fold {i + 1}/{folds}: {m['uodm'].n_objects} held-out train objects  NDCG@5 uodm "

@@ -69,3 +69,18 @@ def test_shipped_weights_are_small_and_hold_no_encoder():
     keys = list(fstate) + list(rstate)
     assert all(k.startswith("net.") for k in keys)  # only the two MLPs
     assert info["val_ndcg5"] > 0.5
+
+
+@pytest.mark.encoder
+def test_the_triple_term_embeds_the_whole_phrase_of_each_pair(tmp_path):
+    from mopor_maniskill.policies.uodm.data import pair_phrase
+    from mopor_maniskill.policies.uodm.model import uses_triple
+
+    assert uses_triple(("o", "o*t")) and uses_triple(("o.t",)) and not uses_triple(("o", "r", "c", "p", "o*p"))
+    m = _small_model(features=("o", "p", "t", "o*t"))
+    s = m.score_pairs(["apple", "towel"], ["kitchen", "kitchen"], ["fridge", "fridge"])
+    assert pair_phrase("towel", "kitchen", "fridge") == "towel in the fridge in the kitchen"
+    assert "towel in the fridge in the kitchen" in m.encoder._memory
+    back = UODM.load(m.save(tmp_path / "uodm.pt"), cache_dir=None)
+    assert back.config.features == ("o", "p", "t", "o*t")
+    assert back.score_pairs(["apple", "towel"], ["kitchen"] * 2, ["fridge"] * 2) == pytest.approx(s, abs=2e-3)
