@@ -1,6 +1,6 @@
 """``mopor eval``: headless evaluation of methods on benchmark splits → metric CSVs and Table 1.
 
-    mopor eval --methods ours ours-gt ours-rs ours-ge ours-hp oracle --split multi-10-po \\
+    mopor eval --methods ours ours-gt ours-rs ours-ge ours-hp ours-prior oracle --split multi-10-po \\
         --episodes 20 --seed 0 --workers 2 --out DIR
     mopor eval merge DIR_A DIR_B ... --out DIR
     mopor eval summarize DIR
@@ -33,7 +33,7 @@ from mopor_maniskill.eval.shards import parse_shard
 from mopor_maniskill.eval.summary import summarize
 from mopor_maniskill.eval.task import EvalConfig
 
-DEFAULT_METHODS = ("ours", "ours-gt", "ours-rs", "ours-ge", "ours-hp", "oracle")
+DEFAULT_METHODS = ("ours", "ours-gt", "ours-rs", "ours-ge", "ours-hp", "ours-prior", "oracle")
 
 
 @dataclass(frozen=True)
@@ -160,6 +160,6 @@ def main(argv: list[str]) -> int:
         return _summarize(argv[1:])
     if argv and argv[0] == "methods":
         for m in method_names():
-            print(f"  {m:8s} {get_method(m).description}")
+            print(f"  {m:10s} {get_method(m).description}")
         return 0
     return _eval(argv)

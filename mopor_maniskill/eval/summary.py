@@ -51,11 +51,11 @@ __all__ = [
     "write_summary_md",
 ]
 
-METHOD_ORDER: tuple[str, ...] = ("ours", "ours-gt", "ours-rs", "ours-ge", "ours-hp", "oracle")
+METHOD_ORDER: tuple[str, ...] = ("ours", "ours-gt", "ours-rs", "ours-ge", "ours-hp", "ours-prior", "oracle")
 """Default method order of tables and plots; methods not listed follow, sorted by name."""
 
 _LABELS = {"ours": "Ours", "ours-gt": "Ours-GT", "ours-rs": "Ours-RS", "ours-ge": "Ours-GE",
-           "ours-hp": "Ours-HP", "oracle": "Oracle"}
+           "ours-hp": "Ours-HP", "ours-prior": "Ours-Prior", "oracle": "Oracle"}
 
 SUMMARY_COLUMNS: tuple[str, ...] = (
     "split", "method", "episodes", "n_objects", "n_visible", "n_po", "n_fo", "n_swap_pairs",
