@@ -167,8 +167,14 @@ class ObjectState:
     done: bool = False
     candidate_receptacles: tuple[str, ...] = ()
     occupies_goal_of: tuple[str, ...] = ()
+    candidate_probabilities: tuple[float, ...] = ()
+    """The belief's probability of each candidate receptacle (aligned with
+    ``candidate_receptacles``; empty where no belief is kept): for planners that read it."""
 
     def __post_init__(self):
+        if self.candidate_probabilities and len(self.candidate_probabilities) != len(self.candidate_receptacles):
+            raise PlanningStateError(f"object {self.object_id}: candidate_probabilities must align with "
+                                     "candidate_receptacles")
         if self.unseen and not self.candidate_receptacles:
             raise PlanningStateError(f"object {self.object_id}: unseen but has no candidate receptacles")
         if self.done and (self.unseen or self.blocked):

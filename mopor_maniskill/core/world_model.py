@@ -18,6 +18,7 @@ from typing import Literal
 
 import numpy as np
 
+from .belief import LocationBelief
 from .boxes import Box3D, BoxArray, boxes_overlap_matrix
 from .navgrid import M2D
 from .planning import CallableMetric, EuclideanMetric, ObjectState, PlanningState, Point
@@ -136,7 +137,10 @@ class ObjectBelief:
 
     ``goal`` is its entry in ``O``; ``current`` the last observation of it in the current state
     (None while unseen); ``status`` visible / unseen / done; ``candidate_receptacles`` the
-    receptacle ids where an unseen object may be, most probable first (from UODM).
+    receptacle ids where an unseen object may be, in the search strategy's order (the first is
+    searched next); ``location`` the belief where an unseen object is, a probability per
+    receptacle (:class:`~mopor_maniskill.core.belief.LocationBelief`; None when seen, or where
+    the search strategy keeps none).
     """
 
     object_id: str
@@ -145,6 +149,7 @@ class ObjectBelief:
     status: ObjectStatus = "unseen"
     current: ObjectEntry | None = None
     candidate_receptacles: tuple[str, ...] = ()
+    location: LocationBelief | None = None
 
     def __post_init__(self):
         if self.status not in ("visible", "unseen", "done"):
@@ -242,7 +247,7 @@ class WorldModel:
                 objs.append(o)
                 continue
             d = float(np.linalg.norm(np.subtract(e.centroid, o.goal.centroid)))
-            objs.append(replace(o, current=e, status="done" if d <= at_goal_m else "visible"))
+            objs.append(replace(o, current=e, status="done" if d <= at_goal_m else "visible", location=None))
         pose = self.agent_pose if agent_pose is None else agent_pose
         return replace(self, objects=tuple(objs), agent_pose=_xyz(pose, "agent_pose"))
 
@@ -257,6 +262,31 @@ class WorldModel:
         objs = tuple(replace(o, candidate_receptacles=tuple(candidates[o.object_id]))
                      if o.object_id in candidates else o for o in self.objects)
         return replace(self, objects=objs)
+
+    def with_location_beliefs(self, beliefs: Mapping[str, LocationBelief]) -> WorldModel:
+        """Set the location beliefs of unseen objects (a prior, or a belief kept elsewhere)."""
+        rec_ids = {r.receptacle_id for r in self.receptacles}
+        for oid, b in beliefs.items():
+            bad = sorted(set(b.probabilities) - rec_ids)
+            if bad:
+                raise WorldModelError(f"object {oid}: belief over receptacles not in R: {bad}")
+        objs = tuple(replace(o, location=beliefs[o.object_id]) if o.object_id in beliefs and o.status == "unseen"
+                     else o for o in self.objects)
+        return replace(self, objects=objs)
+
+    def with_view_evidence(self, miss: Mapping[str, Mapping[str, float]]) -> WorldModel:
+        """Bayes after views that did not show the unseen objects: ``miss[object][receptacle]``
+        is the probability of not having seen the object there given it is there (see
+        :meth:`~mopor_maniskill.core.belief.LocationBelief.observe`)."""
+        objs = tuple(replace(o, location=o.location.observe(miss[o.object_id]))
+                     if o.location is not None and o.status == "unseen" and o.object_id in miss else o
+                     for o in self.objects)
+        return replace(self, objects=objs)
+
+    def probabilities(self, object_id: str) -> dict[str, float]:
+        """``P(object in receptacle)`` for an unseen object with a belief; {} otherwise."""
+        o = self.object(object_id)
+        return dict(o.location.probabilities) if o.location is not None and o.status == "unseen" else {}
 
     def with_searched(self, receptacle_ids) -> WorldModel:
         """Mark receptacles seen empty: dropped from every object's candidates."""
@@ -349,6 +379,8 @@ def planning_state_from_world_model(wm: WorldModel, buffers: Mapping[str, Point]
             o.object_id, o.label, (float(src[0]), float(src[1])), (float(goal[0]), float(goal[1])),
             unseen=o.status == "unseen", blocked=blocked, buffer=is_buffer, done=done,
             candidate_receptacles=o.candidate_receptacles if o.status == "unseen" else (),
-            occupies_goal_of=tuple(occupies[o.object_id])))
+            occupies_goal_of=tuple(occupies[o.object_id]),
+            candidate_probabilities=tuple(o.location.probability(r) for r in o.candidate_receptacles)
+            if o.status == "unseen" and o.location is not None else ()))
     metric = EuclideanMetric() if wm.occupancy is None else CallableMetric(wm.occupancy.geodesics.distance)
     return PlanningState((wm.agent_pose[0], wm.agent_pose[1]), tuple(states), rec_pos, metric)

@@ -15,8 +15,10 @@ loaded in a MoPOR-Rearrange-v1 env. Its loop, with the lines of the paper's Algo
   of one object (14);
 - lines 15-25, :meth:`~EpisodeRunner.execute`: the skills pick-place it (15-16, to its goal or
   its buffer: :func:`mopor_maniskill.skills.carry.carry`) or search for it (17-23: the
-  strategy's look, then a pick-place once it is found); receptacles searched empty leave the
-  candidates (24) and the world model takes in every object seen on the way (25).
+  strategy's look, which ends at the first view that shows the object (18-19), then a
+  pick-place once it is found); receptacles seen empty leave the candidates (24) and the world
+  model takes in every object seen on the way and, for each unseen object, the evidence of
+  every view in its belief (25).
 
 The loop stops when every known object is done or given up, at the step limit, or when the
 base no longer moves (:class:`~.ledgers.StallDetector`); the last two are failures, and the
@@ -52,6 +54,7 @@ from mopor_maniskill.core.world_model import (
 from mopor_maniskill.perception import PerceptionConfig
 from mopor_maniskill.policies.planner.registry import make_planner
 from mopor_maniskill.skills.carry import CarryFailed, SkillRun, carry, find_buffer, stash
+from mopor_maniskill.skills.coverage import SurfaceCoverage
 from mopor_maniskill.skills.explore import explore
 from mopor_maniskill.skills.motion import base_pose
 from mopor_maniskill.skills.primitives import Perceiver, SkillContext, look, receptacle_contains
@@ -156,6 +159,8 @@ class EpisodeRunner:
         self.ctx.perceivers = [self.current_perceiver]
         if isinstance(self.env, FrameRecorder):  # film the rearrangement phase
             self.env.active = True
+        if not self.search.full_knowledge:  # every view of the current state measures what it showed
+            self.ctx.coverage = SurfaceCoverage(self.env, getattr(self.search, "belief_config", None))
         look(self.ctx)
         pose = self.pose()
         wm = WorldModel.from_goal_state(pose, self.goal_objects, self.receptacles, occupancy=self.grid)
@@ -193,6 +198,9 @@ class EpisodeRunner:
     def decide(self) -> Decision:
         """Algorithm 1 lines 4-14: candidates, collision resolution, DSG, the planner's choice."""
         t = time.perf_counter()
+        update = getattr(self.search, "update", None)
+        if update is not None:  # line 25 for the beliefs: Bayes on every view since the last decision
+            update(self)
         cands: dict[str, tuple[tuple[str, float], ...]] = {}
         for o in self.wm.unseen:
             if o.object_id in self.abandoned:
@@ -283,8 +291,12 @@ class EpisodeRunner:
         ok = all(r.success for r in look_.results)
         hit = a.object_id in found or self.wm.object(a.object_id).status != "unseen"
         empty: tuple[str, ...] = ()
-        # looked at (and into) it without the sought object, nor any other unseen one inside
-        if look_.receptacle is not None and ok and not hit and not any(self._inside(o, look_.receptacle) for o in found):
+        if getattr(self.search, "algorithm1", False):
+            # line 24: what the views showed empty (the strategy drops it per object, by coverage)
+            empty = tuple(sorted({r for x in look_.results for r in x.seen_empty_receptacles}))
+        elif look_.receptacle is not None and ok and not hit and \
+                not any(self._inside(o, look_.receptacle) for o in found):
+            # looked at (and into) it without the sought object, nor any other unseen one inside
             self.searches.mark_empty(look_.receptacle)
             empty = (look_.receptacle,)
         limit = self.config.max_searches_per_object or len(self.receptacles)

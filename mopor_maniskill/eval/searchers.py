@@ -5,15 +5,22 @@ may take over the step while it explores (the coverage baseline), and executes a
 (lines 17-24). The runner never tests a method's name: a method names its strategy, and
 :func:`make_searcher` builds it from the registry. Registered here:
 
-- ``uodm``: receptacles ranked by UODM's scores for the object's label (the paper's method);
+- ``uodm``: a belief per unseen object (prior from UODM's scores, Bayes after every view) and
+  the index rule: the receptacle with the most expected unseen objects per metre of travel
+  (``ours``);
+- ``uodm-rank``: UODM's top-ranked receptacle first, wherever it is (the paper's ordering);
 - ``random``: one uniformly random receptacle order per object (the paper's Ours-RS);
+- ``uodm-legacy``, ``random-legacy``: ``uodm-rank`` and ``random`` without Algorithm 1's lines
+  18-19 and 24 (searches run their looks to the end, the receptacle searched leaves every
+  candidate list): the behaviour before them, for comparison;
 - ``coverage``: before any rearranging, a greedy tour of viewpoints (room centres, then a point
   in front of every receptacle), looking around at each, never opening anything (Ours-GE);
 - ``oracle``: full knowledge: every object's current pose and every goal is known from the
   start, so nothing is ever searched.
 
-Every receptacle strategy offers an object's own goal receptacle last: the shuffle moved the
-object away from there, and one still where it belongs needs no search. A user strategy is a
+The receptacle strategies but ``uodm`` offer an object's own goal receptacle last (the shuffle
+moved it away from there); ``uodm``'s prior down-weights it only (some objects rest, moved, on
+their own goal receptacle). A user strategy is a
 class with this protocol's methods, registered with :func:`register_searcher` (or named as
 ``module:Class`` in a method, see :mod:`.methods`).
 """
@@ -25,10 +32,12 @@ import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from mopor_maniskill.core.belief import BeliefConfig, LocationBelief, miss_probability, search_index
 from mopor_maniskill.core.planning import Search
 from mopor_maniskill.core.world_model import SkillResult
 from mopor_maniskill.skills.scene import stand_candidates
@@ -36,8 +45,9 @@ from mopor_maniskill.skills.search import look_around, search_receptacle
 
 from .methods import MethodError, load_object
 
-__all__ = ["CoverageSearch", "FullKnowledge", "RandomSearch", "ReceptacleSearch", "SearchLook", "SearchStrategy",
-           "UODMSearch", "greedy_tour", "make_searcher", "register_searcher", "searcher_names"]
+__all__ = ["CoverageSearch", "FullKnowledge", "RandomSearch", "ReceptacleScorer", "ReceptacleSearch", "SearchLook",
+           "SearchStrategy", "UODMSearch", "greedy_tour", "make_searcher", "no_scores", "register_searcher",
+           "searcher_names", "uodm_scores"]
 
 
 @dataclass(frozen=True)
@@ -80,22 +90,133 @@ class SearchStrategy(Protocol):
     def look(self, episode, action: Search) -> SearchLook: ...
 
 
+ReceptacleScorer = Callable[[object, Sequence[str]], dict[str, dict[str, float]]]
+"""Scores receptacles for object labels: ``scorer(episode, labels) -> {label: {receptacle id:
+score}}`` over the receptacles of ``episode.receptacles`` (higher: more likely). The prior of
+each unseen object's belief is made from its label's scores (:func:`~mopor_maniskill.core.belief.prior_from_scores`)."""
+
+
+def uodm_scores(episode, labels: Sequence[str]) -> dict[str, dict[str, float]]:
+    """The shipped UODM's scores (the paper's method), planning time counted in the outcome."""
+    from mopor_maniskill.policies.uodm import ReceptacleCandidate
+
+    out: dict[str, dict[str, float]] = {}
+    if not labels or not episode.receptacles:
+        return out
+    t = time.perf_counter()
+    # the world model names rooms by id ("kitchen_0"); UODM reads the room *type*
+    room_type = {room.id: room.type for room in episode.spec.layout.rooms}
+    cands = [ReceptacleCandidate(room_type.get(r.room, r.room), r.category, r.receptacle_id)
+             for r in episode.receptacles]
+    for label, ranked in zip(labels, shared_uodm().rank_receptacles_batch(list(labels), cands)):
+        out[label] = dict(ranked)
+    episode.outcome.planning_s += time.perf_counter() - t
+    return out
+
+
+def no_scores(episode, labels: Sequence[str]) -> dict[str, dict[str, float]]:
+    """No information: every receptacle alike (the prior is uniform but for the goal weight)."""
+    return {}
+
+
 class ReceptacleSearch(ABC):
-    """Base of the strategies that search one receptacle at a time; subclasses give :meth:`rank`."""
+    """Base of the strategies that search one receptacle at a time; subclasses give :meth:`rank`.
+
+    With ``algorithm1`` (the default) the strategy follows the paper's Algorithm 1 in full:
+    a search ends at the first view that shows the object searched for (lines 18-19), and a
+    receptacle seen empty for an object (its surfaces in view at enough pixels: see
+    :mod:`mopor_maniskill.skills.coverage`) leaves that object's candidates (line 24). It keeps a
+    belief per unseen object in the world model (prior from ``scorer``, Bayes after every view).
+    Without it, the behaviour before these (a search runs its looks to the end; a receptacle
+    searched without finding any unseen object leaves every candidate list), for comparison.
+    """
 
     full_knowledge = False
+    goal_last = True
+    """Offer an object's own goal receptacle last (the shuffle moved it away from there)."""
+
+    def __init__(self, scorer: ReceptacleScorer = no_scores, algorithm1: bool = True,
+                 belief: BeliefConfig | None = None):
+        self.scorer = scorer
+        self.algorithm1 = bool(algorithm1)
+        self.belief_config = belief or BeliefConfig()
+        self.scores: dict[str, dict[str, float]] = {}
+        self._covered: dict[tuple[str, str], float] = {}
 
     def start(self, episode) -> None:
-        pass
+        unseen = sorted(episode.outcome.unseen_start)
+        if not unseen:
+            return
+        self.scores = self.scorer(episode, sorted({episode.wm.object(o).label for o in unseen}))
+        if self.algorithm1:
+            episode.wm = episode.wm.with_location_beliefs({o: self.prior(episode, o) for o in unseen})
 
+    def prior(self, episode, oid: str) -> LocationBelief:
+        """The belief of an object before any view of the current state: the scorer's prior."""
+        return LocationBelief.from_scores(oid, self.scores.get(episode.wm.object(oid).label, {}),
+                                          [r.receptacle_id for r in episode.receptacles],
+                                          episode.spec.object(oid).goal.receptacle_id, self.belief_config)
+
+    # -------------------------------------------------------------- belief (Algorithm 1, line 25)
+    def _footprint(self, episode, oid: str) -> tuple[float, float]:
+        b = episode.wm.object(oid).goal.box
+        return float(b.size[0] * b.size[1]), float(b.size[2])
+
+    def covered(self, episode, oid: str, rid: str) -> float:
+        """Share of ``rid``'s surfaces seen at enough pixels for ``oid`` this phase (0 without coverage)."""
+        cov = episode.ctx.coverage
+        if cov is None:
+            return 0.0
+        area, height = self._footprint(episode, oid)
+        return cov.covered_fraction(rid, area, height)
+
+    def update(self, episode) -> None:
+        """Bayes on every unseen object's belief for the views since the last update: per
+        receptacle the ratio of the miss probabilities after and before (the product over the
+        views is the miss probability of their union). Objects seen lost their belief; an
+        object unseen again (lost after a failed carry) starts from its prior."""
+        if not self.algorithm1 or episode.ctx.coverage is None:
+            return
+        wm = episode.wm
+        fresh = {o.object_id: self.prior(episode, o.object_id) for o in wm.unseen if o.location is None}
+        if fresh:
+            for oid in fresh:
+                for r in wm.receptacles:
+                    self._covered.pop((oid, r.receptacle_id), None)
+            wm = wm.with_location_beliefs(fresh)
+        cfg = self.belief_config
+        miss: dict[str, dict[str, float]] = {}
+        for o in wm.unseen:
+            m = {}
+            for r in wm.receptacles:
+                key = (o.object_id, r.receptacle_id)
+                c = self.covered(episode, o.object_id, r.receptacle_id)
+                before = self._covered.get(key, 0.0)
+                if c > before:
+                    m[r.receptacle_id] = miss_probability(c, cfg) / miss_probability(before, cfg)
+                    self._covered[key] = c
+            if m:
+                miss[o.object_id] = m
+        episode.wm = wm.with_view_evidence(miss) if miss else wm
+
+    def seen_empty(self, episode, oid: str, rid: str) -> bool:
+        """Algorithm 1, line 24: ``rid``'s surfaces were in view enough to show ``oid``, and did not."""
+        return self.covered(episode, oid, rid) >= self.belief_config.seen_empty_fraction
+
+    # -------------------------------------------------------------- ranking
     @abstractmethod
     def rank(self, episode, oid: str, left: list[str]) -> list[tuple[str, float]]:
         """(receptacle id, score) for the receptacles ``left`` to search for ``oid``, best first."""
 
     def candidates(self, episode, oid: str) -> tuple[tuple[str, float], ...]:
         left = episode.searches.left_for(oid, [r.receptacle_id for r in episode.receptacles])
+        if self.algorithm1:  # a second chance for all only once every one was seen empty
+            left = [r for r in left if not self.seen_empty(episode, oid, r)] or left
+        ranked = self.rank(episode, oid, left)
+        if not self.goal_last:
+            return tuple(ranked)
         goal = episode.spec.object(oid).goal.receptacle_id
-        return tuple(sorted(self.rank(episode, oid, left), key=lambda t: t[0] == goal))
+        return tuple(sorted(ranked, key=lambda t: t[0] == goal))
 
     def receptacle_positions(self, episode, positions):
         return positions
@@ -114,51 +235,105 @@ class ReceptacleSearch(ABC):
             episode.observe()
             return episode.wm.object(action.object_id).status != "unseen"
 
-        results, reached = search_receptacle(episode.ctx, rec, sought, found)
+        stop = None
+        if self.algorithm1:
+            memory = episode.current_perceiver.memory
+
+            def stop() -> bool:
+                return action.object_id in memory.seen("object")
+
+        results, reached = search_receptacle(episode.ctx, rec, sought, found, stop=stop)
         return SearchLook(results, rec.id, rec.id, reached)
 
 
 class UODMSearch(ReceptacleSearch):
-    """Receptacles by UODM's score for the object's label, best first."""
+    """Receptacles for an unseen object by its belief (prior from ``scorer``, UODM's by default).
 
-    def __init__(self):
-        self.scores: dict[str, dict[str, float]] = {}
+    ``order="index"`` (``ours``): the index rule, expected unseen objects shown per metre
+    (:func:`~mopor_maniskill.core.belief.search_index`): the object's posterior probability of
+    each receptacle plus the other unseen objects' (one look serves them all), over the travel
+    to it (geodesic from the agent, or the detour on the way to one of the nearest known objects
+    when that is shorter) plus the look's own metres. ``order="rank"``: the scorer's top rank
+    first wherever it is (the paper's UODM; the goal receptacle last).
+    """
 
-    def start(self, episode) -> None:
-        from mopor_maniskill.policies.uodm import ReceptacleCandidate
-
-        unseen = episode.outcome.unseen_start
-        if not unseen:
-            return
-        t = time.perf_counter()
-        labels = sorted({episode.wm.object(oid).label for oid in unseen})
-        # the world model names rooms by id ("kitchen_0"); UODM reads the room *type*
-        room_type = {room.id: room.type for room in episode.spec.layout.rooms}
-        cands = [ReceptacleCandidate(room_type.get(r.room, r.room), r.category, r.receptacle_id)
-                 for r in episode.receptacles]
-        if cands:
-            for label, ranked in zip(labels, shared_uodm().rank_receptacles_batch(labels, cands)):
-                self.scores[label] = dict(ranked)
-        episode.outcome.planning_s += time.perf_counter() - t
+    def __init__(self, scorer: ReceptacleScorer = uodm_scores, order: str = "index", algorithm1: bool = True,
+                 belief: BeliefConfig | None = None):
+        if order not in ("index", "rank"):
+            raise MethodError(f"UODMSearch order must be 'index' or 'rank', got {order!r}")
+        if order == "index" and not algorithm1:
+            raise MethodError("UODMSearch order 'index' needs the belief (algorithm1=True)")
+        super().__init__(scorer, algorithm1, belief)
+        self.order = order
+        self.goal_last = order == "rank"
+        self._cost_key = None
+        self._cost: dict[str, float] = {}
 
     def rank(self, episode, oid, left):
-        sc = self.scores.get(episode.wm.object(oid).label, {})
-        return sorted(((r, sc.get(r, 0.0)) for r in left), key=lambda t: -t[1])
+        if self.order == "rank":
+            sc = self.scores.get(episode.wm.object(oid).label, {})
+            return sorted(((r, sc.get(r, 0.0)) for r in left), key=lambda t: -t[1])
+        wm = episode.wm
+        beliefs = {o.object_id: o.location for o in wm.unseen
+                   if o.location is not None and o.object_id not in episode.abandoned}
+        own = wm.object(oid).location
+        if own is None:
+            own = self.prior(episode, oid)
+        keep = set(left)
+        beliefs[oid] = own.without([r for r in own.probabilities if r not in keep])
+        idx = search_index(oid, beliefs, self.costs(episode), self.belief_config.shared_weight)
+        ranked = sorted(((r, v) for r, v in idx.items() if r in keep), key=lambda t: (-t[1], t[0]))
+        return ranked + [(r, 0.0) for r in left if r not in idx]
+
+    def costs(self, episode) -> dict[str, float]:
+        """Metres a search of each receptacle adds now (see the class docstring), per decision."""
+        pose = episode.pose()
+        key = (episode.outcome.n_steps, round(pose[0], 3), round(pose[1], 3))
+        if key == self._cost_key:
+            return self._cost
+        cfg = self.belief_config
+        geo = episode.ctx.geodesics
+        agent = (pose[0], pose[1])
+        recs = [r for r in episode.receptacles]
+        rxy = np.array([[r.centroid[0], r.centroid[1]] for r in recs]).reshape(-1, 2)
+        known = [o for o in episode.wm.visible if o.object_id not in episode.abandoned and o.current is not None]
+        kxy = np.array([[o.current.centroid[0], o.current.centroid[1]] for o in known]).reshape(-1, 2)
+        d = geo.distances_from(agent, np.concatenate([rxy, kxy])) if len(rxy) else np.zeros(0)
+        d_ar, d_ak = d[:len(rxy)], d[len(rxy):]
+        bad = ~np.isfinite(d_ar)  # a centre the map cannot snap: straight line, padded
+        d_ar[bad] = 1.3 * np.hypot(rxy[bad, 0] - agent[0], rxy[bad, 1] - agent[1])
+        travel = d_ar.copy()
+        if cfg.on_the_way and len(kxy):
+            for k in np.argsort(d_ak)[:cfg.on_the_way_objects]:
+                if not np.isfinite(d_ak[k]):
+                    continue
+                d_rk = geo.distances_from(kxy[k], rxy)
+                detour = d_ar + d_rk - d_ak[k]
+                ok = np.isfinite(detour)
+                travel[ok] = np.minimum(travel[ok], np.maximum(detour[ok], 0.0))
+        self._cost = {r.receptacle_id: float(travel[i]) + (cfg.look_cost_articulated_m if r.articulated
+                                                            else cfg.look_cost_open_m)
+                      for i, r in enumerate(recs)}
+        self._cost_key = key
+        return self._cost
 
 
 class RandomSearch(ReceptacleSearch):
-    """One uniformly random order of all receptacles per object, drawn when first asked."""
+    """One uniformly random order of all receptacles per object, drawn when first asked (the
+    paper's Ours-RS); with ``algorithm1`` the receptacles seen empty are skipped."""
 
-    def __init__(self):
+    def __init__(self, algorithm1: bool = True, belief: BeliefConfig | None = None):
+        super().__init__(no_scores, algorithm1, belief)
         self.order: dict[str, list[str]] = {}
         self.rng: np.random.Generator | None = None
 
     def start(self, episode) -> None:
         self.rng = np.random.default_rng(episode.seed)
+        super().start(episode)
 
     def rank(self, episode, oid, left):
         if self.rng is None:
-            self.start(episode)
+            self.rng = np.random.default_rng(episode.seed)
         order = self.order.setdefault(oid, list(self.rng.permutation([r.receptacle_id for r in episode.receptacles])))
         return [(r, 0.0) for r in order if r in left]
 
@@ -263,7 +438,10 @@ def shared_uodm():
 # ---------------------------------------------------------------------------- registry
 _SEARCHERS: dict[str, Callable[[], SearchStrategy]] = {
     "uodm": UODMSearch,
+    "uodm-rank": partial(UODMSearch, order="rank"),
+    "uodm-legacy": partial(UODMSearch, order="rank", algorithm1=False),
     "random": RandomSearch,
+    "random-legacy": partial(RandomSearch, algorithm1=False),
     "coverage": CoverageSearch,
     "oracle": FullKnowledge,
 }

@@ -31,6 +31,7 @@ __all__ = [
     "look_from_sides",
     "look_into",
     "side_stands",
+    "stopped",
     "top_corner_stands",
 ]
 
@@ -62,10 +63,20 @@ WIDE_M = 1.0
 end of a bathtub or a long counter a small object at the far end spans too few pixels."""
 
 
-def look_at_receptacle(ctx: SkillContext, rec, distances=(0.6, 0.35), sought=()) -> list[SkillResult]:
+def stopped(results) -> bool:
+    """Whether the last of ``results`` ended on its stop condition (see :func:`navigate`)."""
+    return bool(results) and bool(results[-1].detail.get("stopped"))
+
+
+def look_at_receptacle(ctx: SkillContext, rec, distances=(0.6, 0.35), sought=(), stop=None) -> list[SkillResult]:
     """Stand in front of an open-top receptacle at each distance and look; wide ones get a
-    near look at each half as well (the first reachable side, front first)."""
-    out = [navigate(ctx, rec.id, distance_m=d, sought=sought) for d in distances]
+    near look at each half as well (the first reachable side, front first). ``stop``: the looks
+    end at the first view where it holds."""
+    out = []
+    for d in distances:
+        out.append(navigate(ctx, rec.id, distance_m=d, sought=sought, stop=stop))
+        if stopped(out):
+            return out
     if rec.size[0] > WIDE_M:
         w = rec.size[0]
         for lx in (w / 4, -w / 4):
@@ -73,8 +84,10 @@ def look_at_receptacle(ctx: SkillContext, rec, distances=(0.6, 0.35), sought=())
             for stand, face in stand_candidates(rec, pt, 0.45):
                 app = ctx.geodesics.approach(stand, max_snap_m=0.3)
                 if app.ok:
-                    out.append(navigate(ctx, app.xy, face=face, sought=sought))
+                    out.append(navigate(ctx, app.xy, face=face, sought=sought, stop=stop))
                     break
+            if stopped(out):
+                return out
     return out
 
 
@@ -114,38 +127,46 @@ def side_stands(rec, qpos) -> list[tuple[tuple[float, float], tuple[float, float
     return out
 
 
-def _optional_looks(ctx: SkillContext, stands, sought=(), max_snap_m: float = 0.2) -> list[SkillResult]:
+def _optional_looks(ctx: SkillContext, stands, sought=(), max_snap_m: float = 0.2, stop=None) -> list[SkillResult]:
     """Looks from ``(stand, face)`` pairs that are extras: an unreachable stand is skipped, and a
     stand the base does not quite reach counts as a look from where it stopped."""
     out = []
     for stand, face in stands:
         app = ctx.geodesics.approach(stand, max_snap_m=max_snap_m)
         if app.ok:
-            r = navigate(ctx, app.xy, face=face, sought=sought)
+            r = navigate(ctx, app.xy, face=face, sought=sought, stop=stop)
             out.append(r if r.success else replace(r, skill="look", success=True, reason="", status=SkillStatus.OK))
+            if stopped(out):
+                break
     return out
 
 
-def look_from_sides(ctx: SkillContext, rec, sought=()) -> list[SkillResult]:
+def look_from_sides(ctx: SkillContext, rec, sought=(), stop=None) -> list[SkillResult]:
     """With the doors of ``rec`` open: a look from each side of its front (see :data:`SIDE_LOOK_M`)."""
-    return _optional_looks(ctx, side_stands(rec, ctx.env.unwrapped.receptacle_qpos(rec.id)), sought)
+    return _optional_looks(ctx, side_stands(rec, ctx.env.unwrapped.receptacle_qpos(rec.id)), sought, stop=stop)
 
 
-def look_into(ctx: SkillContext, rec, group: tuple[str, ...], sought=(), sides: bool = True) -> list[SkillResult]:
+def look_into(ctx: SkillContext, rec, group: tuple[str, ...], sought=(), sides: bool = True,
+              stop=None) -> list[SkillResult]:
     """With ``group`` of ``rec`` open: a close, steep look inside, then past an open drawer's front
     (:data:`DRAWER_FAR_M`), and behind doors a far one and (``sides``) one from each side. The
     far and side looks are optional: where no stand point is reachable it is reported as a look
-    that saw what it saw on the way (its metres still count), not as a failed skill."""
-    out = [navigate(ctx, rec.id, distance_m=0.75, sought=sought)]
+    that saw what it saw on the way (its metres still count), not as a failed skill. ``stop``:
+    the looks end at the first view where it holds."""
+    out = [navigate(ctx, rec.id, distance_m=0.75, sought=sought, stop=stop)]
+    if stopped(out):
+        return out
     travel = max((j.upper for j in rec.joints if j.name in group and j.kind == "prismatic"), default=0.0)
     if travel > 0:
-        far = navigate(ctx, rec.id, distance_m=DRAWER_FAR_M + travel, sought=sought)
+        far = navigate(ctx, rec.id, distance_m=DRAWER_FAR_M + travel, sought=sought, stop=stop)
         out.append(far if far.success else replace(far, skill="look", success=True, reason="", status=SkillStatus.OK))
+        if stopped(out):
+            return out
     if any(j.name in group and j.kind == "revolute" for j in rec.joints):
-        far = navigate(ctx, rec.id, distance_m=FAR_LOOK_M, sought=sought)
+        far = navigate(ctx, rec.id, distance_m=FAR_LOOK_M, sought=sought, stop=stop)
         out.append(far if far.success else replace(far, skill="look", success=True, reason="", status=SkillStatus.OK))
-        if sides:
-            out.extend(look_from_sides(ctx, rec, sought))
+        if sides and not stopped(out):
+            out.extend(look_from_sides(ctx, rec, sought, stop=stop))
     return out
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -39,6 +39,7 @@ from .scene import (
 __all__ = [
     "Perceiver",
     "SkillContext",
+    "SoughtInView",
     "ViewTracker",
     "close_receptacle",
     "doors_drawn_in",
@@ -94,6 +95,9 @@ class SkillContext:
         self.n_views = 0
         self.perception_s = 0.0
         """Seconds spent in :meth:`process` (perception of the views), summed."""
+        self.coverage = None
+        """A :class:`~mopor_maniskill.skills.coverage.SurfaceCoverage` fed every processed view
+        (the runner sets one for the current state), or None."""
 
     # -------------------------------------------------------------- perception
     def process(self, obs) -> tuple[set[str], set[str]]:
@@ -124,11 +128,22 @@ class SkillContext:
         return self.last_obs
 
 
-class ViewTracker:
-    """Collects what one skill call saw, processing a view every ``every_m`` of travel."""
+class SoughtInView(Exception):
+    """Raised inside a skill's motion when its stop condition holds (caught by the skill)."""
 
-    def __init__(self, ctx: SkillContext):
+
+class ViewTracker:
+    """Collects what one skill call saw, processing a view every ``every_m`` of travel.
+
+    ``stop``: asked after each processed view; once it returns True the tracker raises
+    :class:`SoughtInView` from that view (a skill that takes a stop condition catches it and ends
+    there: Algorithm 1, lines 18-19). ``travelled_m`` sums the base's motion over the steps seen.
+    """
+
+    def __init__(self, ctx: SkillContext, stop: Callable[[], bool] | None = None):
         self.ctx = ctx
+        self.stop = stop
+        self.stopped = False
         self.objects: set[str] = set()
         self.receptacles: set[str] = set()
         self.inside_seen: set[str] = set()  # receptacles seen while their inside was visible
@@ -136,6 +151,7 @@ class ViewTracker:
         self._since = 0.0
         self._last = motion.base_pose(ctx.env)[:2]
         self.steps = 0
+        self.travelled_m = 0.0
 
     def on_step(self, obs) -> None:
         # a step that did not render leaves the next view to render the current state
@@ -144,7 +160,9 @@ class ViewTracker:
         p = motion.base_pose(self.ctx.env)
         if self.ctx.record_trajectory:
             self.ctx.trajectory.append((float(p[0]), float(p[1]), float(p[2])))
-        self._since += float(np.linalg.norm(p[:2] - self._last))
+        step = float(np.linalg.norm(p[:2] - self._last))
+        self._since += step
+        self.travelled_m += step
         self._last = p[:2]
         if self._since >= self.ctx.render_every_m:
             self._since = 0.0
@@ -153,6 +171,10 @@ class ViewTracker:
     def view(self, obs=None) -> None:
         obs = self.ctx.current_obs() if obs is None else obs
         objs, recs = self.ctx.process(obs)
+        if self.ctx.coverage is not None:
+            t = time.perf_counter()
+            self.ctx.coverage.add_view(CameraFrame.from_obs(obs))
+            self.ctx.perception_s += time.perf_counter() - t
         self.objects |= objs
         self.receptacles |= recs
         self.inside_seen |= {r for r in recs if any_joint_open(self.ctx.env, r)}
@@ -160,17 +182,34 @@ class ViewTracker:
             pos = self.ctx.env.unwrapped.object_positions()
             for o in objs:
                 self.positions[o] = pos[o]
+        if self.stop is not None and not self.stopped and self.stop():
+            self.stopped = True
+            raise SoughtInView()
 
     def result(self, skill: str, success: bool, reason: str = "", traversal_m: float = 0.0,
                sought: Iterable[str] = (), status: SkillStatus = SkillStatus.OK, **detail) -> SkillResult:
-        """The :class:`SkillResult` of the call; a failure passes its ``status`` code."""
+        """The :class:`SkillResult` of the call; a failure passes its ``status`` code. Seen empty:
+        with a coverage, the receptacles seen in this call whose surfaces were in view enough for
+        the smallest sought object (:class:`~mopor_maniskill.core.belief.BeliefConfig`
+        ``seen_empty_fraction``) with no sought object on them; without one, those seen while a
+        joint was open."""
         sought = set(sought)
         spec = self.ctx.spec
+        cov = self.ctx.coverage
+        if cov is not None:
+            sizes = [spec.object(o).size for o in sought if o not in self.objects]
+            area = min((s[0] * s[1] for s in sizes), default=0.0)
+            looked = sorted(r for r in self.receptacles
+                            if area > 0 and cov.covered_fraction(r, area) >= cov.config.seen_empty_fraction)
+        else:
+            looked = sorted(self.inside_seen)
         empty = []
-        for r in sorted(self.inside_seen):
+        for r in looked:
             rec = spec.receptacle(r)
             if not any(receptacle_contains(rec, self.positions[o]) for o in self.objects & sought):
                 empty.append(r)
+        if self.stopped:
+            detail["stopped"] = True
         return SkillResult(skill, success, "" if success else (reason or "failed"), float(traversal_m),
                            int(self.steps), tuple(sorted(self.objects)), tuple(sorted(self.receptacles)),
                            tuple(empty), dict(detail), status)
@@ -198,16 +237,27 @@ def look(ctx: SkillContext, sought: Iterable[str] = ()) -> SkillResult:
 
 
 def navigate(ctx: SkillContext, target, face=None, sought: Iterable[str] = (), max_steps: int = 6000,
-             distance_m: float | None = None, geodesics: Geodesics | None = None) -> SkillResult:
+             distance_m: float | None = None, geodesics: Geodesics | None = None,
+             stop: Callable[[], bool] | None = None) -> SkillResult:
     """Drive along the geodesic path to ``target`` and turn to ``face``.
 
     ``target``: an ``(x, y)`` point, a receptacle id (stand ``distance_m`` in front of it) or an
     object id (stand beside its receptacle within reach). ``face``: a point to look at (default:
     the target receptacle or object). ``geodesics``: plan the drive on this map instead of the
     context's (e.g. one with open doors drawn in). Metres travelled are summed from the base
-    poses; a base that stops short (snagged) re-plans once from where it is.
+    poses; a base that stops short (snagged) re-plans once from where it is. ``stop``: asked after
+    every processed view; once true the drive ends where it is, a success with
+    ``detail["stopped"]`` (the sought object is in view: Algorithm 1, lines 18-19).
     """
-    t = ViewTracker(ctx)
+    t = ViewTracker(ctx, stop=stop)
+    try:
+        return _navigate(ctx, t, target, face, sought, max_steps, distance_m, geodesics)
+    except SoughtInView:
+        motion.hold(ctx.env, 1, on_step=t.on_step)  # the base target stops where the base is
+        return t.result("navigate", True, traversal_m=t.travelled_m, sought=sought)
+
+
+def _navigate(ctx, t, target, face, sought, max_steps, distance_m, geodesics) -> SkillResult:
     goal_xy, face_xy, why = _resolve_target(ctx, target, distance_m)
     if goal_xy is None:
         return t.result("navigate", False, why, sought=sought, status=SkillStatus.NAV_NO_PATH)

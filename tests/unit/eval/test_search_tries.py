@@ -47,11 +47,12 @@ def _episode():
     goal = SimpleNamespace(goal=SimpleNamespace(receptacle_id="living_room_0/tv_stand_0"))
     return SimpleNamespace(receptacles=[SimpleNamespace(receptacle_id=r) for r in RECS], searches=SearchLedger(),
                            wm=SimpleNamespace(object=lambda oid: SimpleNamespace(label="dice_set")),
-                           spec=SimpleNamespace(object=lambda oid: goal), seed=0)
+                           spec=SimpleNamespace(object=lambda oid: goal), seed=0,
+                           ctx=SimpleNamespace(coverage=None), outcome=SimpleNamespace(unseen_start=frozenset()))
 
 
 def test_the_goal_receptacle_is_searched_last_whatever_uodm_scores_it():
-    s = UODMSearch()
+    s = UODMSearch(order="rank")  # the paper's ordering (the index rule weighs the goal receptacle in its prior)
     s.scores = {"dice_set": {"living_room_0/tv_stand_0": 0.58, "kitchen_0/counter_0": 0.43, "bedroom_0/bed_0": 0.2,
                              "bathroom_0/towel_shelf_0": 0.3}}
     ranked = [rid for rid, _ in s.candidates(_episode(), "dice_set_0")]

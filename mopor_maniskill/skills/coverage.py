@@ -1,0 +1,132 @@
+"""How much of each receptacle's resting surfaces the views showed, and at how many pixels.
+
+:class:`SurfaceCoverage` lays sample points on every resting surface of every receptacle (a
+grid ``sample_spacing_m`` apart, in the frame of the link that carries the surface, a centimetre
+above the plane). For each processed view it projects them into the camera: a point is *in view*
+when it lies in the image, in front of the camera, and the rendered depth at its pixel is no more
+than ``depth_tolerance_m`` in front of it (nothing between the camera and the spot: no wall,
+door, shelf or object). An in-view point's pixel density is ``fx · fy · |n·p| / z³`` pixels per
+square metre of surface (``p`` the point and ``n`` the surface normal in camera coordinates,
+``z`` its depth: the area scaling of a plane's projection). Each point keeps the best density any
+view of the phase gave it. An enclosed surface counts only while its enclosure is open.
+
+For an object of footprint area ``a`` a point is covered when ``best_density · a >=
+min_object_pixels``; :meth:`SurfaceCoverage.covered_fraction` is the area-weighted share of
+covered points over the receptacle's surfaces the object fits on (free height). It feeds the
+belief's miss probability and the seen-empty test (:mod:`mopor_maniskill.core.belief`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mopor_maniskill.core.belief import BeliefConfig
+from mopor_maniskill.perception import CameraFrame
+
+from .scene import _surface_T, is_enclosure_open
+
+__all__ = ["SurfaceCoverage", "surface_samples"]
+
+_LIFT_M = 0.01
+
+
+def surface_samples(surface, spacing_m: float, max_points: int) -> np.ndarray:
+    """Sample points (N, 3) on a surface, in its link's frame: a grid with at least one point per
+    ``spacing_m`` (coarser when that would exceed ``max_points``), a centimetre above the plane."""
+    w, d = 2 * surface.hx, 2 * surface.hy
+    s = max(spacing_m, math.sqrt(max(w * d, 1e-6) / max_points))
+    nx, ny = max(1, round(w / s)), max(1, round(d / s))
+    xs = surface.cx - surface.hx + (np.arange(nx) + 0.5) * w / nx
+    ys = surface.cy - surface.hy + (np.arange(ny) + 0.5) * d / ny
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    return np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, surface.z + _LIFT_M)], axis=1)
+
+
+class SurfaceCoverage:
+    """The best pixel density each spot of each receptacle's surfaces was seen at, this phase."""
+
+    def __init__(self, env, config: BeliefConfig | None = None):
+        self.env = env
+        self.config = config = config or BeliefConfig()
+        self.spec = env.unwrapped.episode_spec
+        self._local: dict[tuple[str, str], np.ndarray] = {}
+        self._world: dict[tuple[str, str], np.ndarray] = {}  # static surfaces, world frame
+        self.best: dict[tuple[str, str], np.ndarray] = {}
+        self._area: dict[tuple[str, str], float] = {}
+        for rec in self.spec.receptacles:
+            for s in rec.surfaces:
+                key = (rec.id, s.id)
+                pts = surface_samples(s, config.sample_spacing_m, config.max_samples_per_surface)
+                self._local[key] = pts
+                self.best[key] = np.zeros(len(pts))
+                self._area[key] = 4 * s.hx * s.hy
+                if s.link == "body" or not rec.articulated:
+                    T = _surface_T(env, rec, "body")
+                    self._world[key] = pts @ T[:3, :3].T + T[:3, 3]
+        self.n_views = 0
+
+    def _points(self, rec, s) -> np.ndarray | None:
+        key = (rec.id, s.id)
+        if s.enclosed and not is_enclosure_open(self.env, rec.id, s.id):
+            return None
+        if key in self._world:
+            return self._world[key]
+        T = _surface_T(self.env, rec, s.link)
+        return self._local[key] @ T[:3, :3].T + T[:3, 3]
+
+    def add_view(self, frame: CameraFrame) -> None:
+        """Take in one view: raise each in-view point's best density."""
+        self.n_views += 1
+        K, E, depth = frame.intrinsic, frame.extrinsic, frame.depth_m
+        R, t = E[:, :3], E[:, 3]
+        cam = frame.camera_position
+        h, w = depth.shape
+        n_c = R @ np.array([0.0, 0.0, 1.0])
+        tol = self.config.depth_tolerance_m
+        for rec in self.spec.receptacles:
+            reach = math.hypot(*rec.size[:2]) / 2 + 8.0
+            if math.hypot(rec.pose.x - cam[0], rec.pose.y - cam[1]) > reach:
+                continue
+            for s in rec.surfaces:
+                pts = self._points(rec, s)
+                if pts is None:
+                    continue
+                pc = pts @ R.T + t
+                z = pc[:, 2]
+                front = z > 0.05
+                if not front.any():
+                    continue
+                u = np.full(len(z), -1)
+                v = np.full(len(z), -1)
+                u[front] = np.floor(K[0, 0] * pc[front, 0] / z[front] + K[0, 2]).astype(int)
+                v[front] = np.floor(K[1, 1] * pc[front, 1] / z[front] + K[1, 2]).astype(int)
+                ok = front & (u >= 0) & (u < w) & (v >= 0) & (v < h)
+                if not ok.any():
+                    continue
+                idx = np.flatnonzero(ok)
+                dm = depth[v[idx], u[idx]]
+                clear = (dm <= 0) | (dm >= z[idx] - tol)
+                idx = idx[clear]
+                if not len(idx):
+                    continue
+                dens = K[0, 0] * K[1, 1] * np.abs(pc[idx] @ n_c) / z[idx] ** 3
+                b = self.best[(rec.id, s.id)]
+                b[idx] = np.maximum(b[idx], dens)
+
+    def covered_fraction(self, receptacle_id: str, footprint_m2: float, height_m: float = 0.0) -> float:
+        """Area-weighted share of the receptacle's surfaces (those with at least ``height_m`` of
+        free height; all when none has) seen at enough pixels for a footprint of ``footprint_m2``."""
+        rec = self.spec.receptacle(receptacle_id)
+        surfs = [s for s in rec.surfaces if s.max_height >= height_m] or list(rec.surfaces)
+        need = self.config.min_object_pixels / max(footprint_m2, 1e-6)
+        num = den = 0.0
+        for s in surfs:
+            key = (rec.id, s.id)
+            b = self.best[key]
+            if not len(b):
+                continue
+            num += self._area[key] * float(np.mean(b >= need))
+            den += self._area[key]
+        return num / den if den > 0 else 0.0
