@@ -44,6 +44,12 @@ def surface_samples(surface, spacing_m: float, max_points: int) -> np.ndarray:
     return np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, surface.z + _LIFT_M)], axis=1)
 
 
+def _body_T(rec) -> np.ndarray:
+    """The receptacle's body frame (its footprint centre on the floor) in the world."""
+    c, s = math.cos(rec.pose.yaw), math.sin(rec.pose.yaw)
+    return np.array([[c, -s, 0, rec.pose.x], [s, c, 0, rec.pose.y], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+
+
 class SurfaceCoverage:
     """The best pixel density each spot of each receptacle's surfaces was seen at, this phase."""
 
@@ -63,7 +69,7 @@ class SurfaceCoverage:
                 self.best[key] = np.zeros(len(pts))
                 self._area[key] = 4 * s.hx * s.hy
                 if s.link == "body" or not rec.articulated:
-                    T = _surface_T(env, rec, "body")
+                    T = _body_T(rec)
                     self._world[key] = pts @ T[:3, :3].T + T[:3, 3]
         self.n_views = 0
 
