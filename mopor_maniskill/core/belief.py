@@ -13,7 +13,7 @@ Each unseen object ``o`` has a distribution ``P_o(r)`` over the receptacles ``r`
 
 The miss probability comes from what the views showed of ``r`` (:func:`miss_probability`): an
 object resting somewhere on ``r``'s surfaces, uniformly by area, is missed when its spot was not
-in view at enough pixels per square metre for its footprint (the covered fraction ``c``), or when
+in view at enough pixels for its size (the covered fraction ``c``), or when
 the detector misses it anyway: ``miss = 1 - detect_prob · c``. Views of one receptacle are
 strongly dependent (the same spot seen twice is no new evidence), so coverage is the *union* over
 every view of the phase and each view's update is the ratio of the miss probabilities after and
@@ -55,9 +55,10 @@ class BeliefConfig:
     receptacle (pool 16.9 receptacles), the share a weight of 2.5 gives it."""
     detect_prob: float = 0.9
     """Probability that an object whose spot was in view at enough pixels is detected."""
-    min_object_pixels: float = 12.0
-    """A surface spot counts as in view for an object when seen at a pixel density that gives the
-    object's footprint at least this many pixels (the detector needs 4; the margin covers partial
+    min_object_pixels: float = 8.0
+    """A surface spot counts as in view for an object when seen at a pixel scale that gives the
+    object resting there at least this many pixels (its top and narrower side projected, see
+    :mod:`mopor_maniskill.skills.coverage`; the detector needs 4, the margin covers partial
     occlusion and depth holes)."""
     seen_empty_fraction: float = 0.85
     """A receptacle is seen empty for an unseen object once this fraction of its resting surface

@@ -158,17 +158,13 @@ class ReceptacleSearch(ABC):
                                           episode.spec.object(oid).goal.receptacle_id, self.belief_config)
 
     # -------------------------------------------------------------- belief (Algorithm 1, line 25)
-    def _footprint(self, episode, oid: str) -> tuple[float, float]:
-        b = episode.wm.object(oid).goal.box
-        return float(b.size[0] * b.size[1]), float(b.size[2])
-
     def covered(self, episode, oid: str, rid: str) -> float:
-        """Share of ``rid``'s surfaces seen at enough pixels for ``oid`` this phase (0 without coverage)."""
+        """Share of ``rid``'s surfaces seen at enough pixels for ``oid`` this phase (0 without
+        coverage); the object's size is its perceived goal box."""
         cov = episode.ctx.coverage
         if cov is None:
             return 0.0
-        area, height = self._footprint(episode, oid)
-        return cov.covered_fraction(rid, area, height)
+        return cov.covered_fraction(rid, episode.wm.object(oid).goal.box.size)
 
     def update(self, episode) -> None:
         """Bayes on every unseen object's belief for the views since the last update: per

@@ -5,13 +5,16 @@ grid ``sample_spacing_m`` apart, in the frame of the link that carries the surfa
 above the plane). For each processed view it projects them into the camera: a point is *in view*
 when it lies in the image, in front of the camera, and the rendered depth at its pixel is no more
 than ``depth_tolerance_m`` in front of it (nothing between the camera and the spot: no wall,
-door, shelf or object). An in-view point's pixel density is ``fx · fy · |n·p| / z³`` pixels per
-square metre of surface (``p`` the point and ``n`` the surface normal in camera coordinates,
-``z`` its depth: the area scaling of a plane's projection). Each point keeps the best density any
-view of the phase gave it. An enclosed surface counts only while its enclosure is open.
+door, shelf or object). An in-view point's pixel scale is ``g = fx · fy / ρ²`` pixels per square metre of area facing the camera at distance
+``ρ`` (``z`` its depth along the optical axis; the pixels near the image centre), and ``u_z``
+the vertical component of the unit ray to it. Each point keeps the best ``g`` any view of the
+phase gave it, with that view's ``u_z``. An enclosed surface counts only while its enclosure
+is open.
 
-For an object of footprint area ``a`` a point is covered when ``best_density · a >=
-min_object_pixels``; :meth:`SurfaceCoverage.covered_fraction` is the area-weighted share of
+An object of size ``(x, y, h)`` resting on a point seen at ``(g, u_z)`` spans about ``g · (x·y ·
+|u_z| + h·min(x, y) · sqrt(1 - u_z²))`` pixels (its top and its narrower side, projected: a lower
+bound on a box's projected area); the point is covered for it when that is at least
+``min_object_pixels``. :meth:`SurfaceCoverage.covered_fraction` is the area-weighted share of
 covered points over the receptacle's surfaces the object fits on (free height). It feeds the
 belief's miss probability and the seen-empty test (:mod:`mopor_maniskill.core.belief`).
 """
@@ -59,7 +62,8 @@ class SurfaceCoverage:
         self.spec = env.unwrapped.episode_spec
         self._local: dict[tuple[str, str], np.ndarray] = {}
         self._world: dict[tuple[str, str], np.ndarray] = {}  # static surfaces, world frame
-        self.best: dict[tuple[str, str], np.ndarray] = {}
+        self.best: dict[tuple[str, str], np.ndarray] = {}  # best pixel scale g per point
+        self.uz: dict[tuple[str, str], np.ndarray] = {}  # |u_z| of the view that gave it
         self._area: dict[tuple[str, str], float] = {}
         for rec in self.spec.receptacles:
             for s in rec.surfaces:
@@ -67,6 +71,7 @@ class SurfaceCoverage:
                 pts = surface_samples(s, config.sample_spacing_m, config.max_samples_per_surface)
                 self._local[key] = pts
                 self.best[key] = np.zeros(len(pts))
+                self.uz[key] = np.ones(len(pts))
                 self._area[key] = 4 * s.hx * s.hy
                 if s.link == "body" or not rec.articulated:
                     T = _body_T(rec)
@@ -117,22 +122,28 @@ class SurfaceCoverage:
                 idx = idx[clear]
                 if not len(idx):
                     continue
-                dens = K[0, 0] * K[1, 1] * np.abs(pc[idx] @ n_c) / z[idx] ** 3
-                b = self.best[(rec.id, s.id)]
-                b[idx] = np.maximum(b[idx], dens)
+                rho = np.linalg.norm(pc[idx], axis=1)
+                g = K[0, 0] * K[1, 1] / rho ** 2
+                uz = np.abs(pc[idx] @ n_c) / rho
+                b, bu = self.best[(rec.id, s.id)], self.uz[(rec.id, s.id)]
+                better = g > b[idx]
+                b[idx[better]] = g[better]
+                bu[idx[better]] = uz[better]
 
-    def covered_fraction(self, receptacle_id: str, footprint_m2: float, height_m: float = 0.0) -> float:
-        """Area-weighted share of the receptacle's surfaces (those with at least ``height_m`` of
-        free height; all when none has) seen at enough pixels for a footprint of ``footprint_m2``."""
+    def covered_fraction(self, receptacle_id: str, size) -> float:
+        """Area-weighted share of the receptacle's surfaces (those with the free height for an
+        object of ``size`` (x, y, h); all when none has) seen at enough pixels for it."""
+        x, y, h = (float(v) for v in size)
         rec = self.spec.receptacle(receptacle_id)
-        surfs = [s for s in rec.surfaces if s.max_height >= height_m] or list(rec.surfaces)
-        need = self.config.min_object_pixels / max(footprint_m2, 1e-6)
+        surfs = [s for s in rec.surfaces if s.max_height >= h] or list(rec.surfaces)
+        top, side = x * y, h * min(x, y)
         num = den = 0.0
         for s in surfs:
             key = (rec.id, s.id)
-            b = self.best[key]
+            b, uz = self.best[key], self.uz[key]
             if not len(b):
                 continue
-            num += self._area[key] * float(np.mean(b >= need))
+            px = b * (top * uz + side * np.sqrt(np.clip(1 - uz ** 2, 0.0, 1.0)))
+            num += self._area[key] * float(np.mean(px >= self.config.min_object_pixels))
             den += self._area[key]
         return num / den if den > 0 else 0.0

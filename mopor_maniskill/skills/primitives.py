@@ -190,7 +190,7 @@ class ViewTracker:
                sought: Iterable[str] = (), status: SkillStatus = SkillStatus.OK, **detail) -> SkillResult:
         """The :class:`SkillResult` of the call; a failure passes its ``status`` code. Seen empty:
         with a coverage, the receptacles seen in this call whose surfaces were in view enough for
-        the smallest sought object (:class:`~mopor_maniskill.core.belief.BeliefConfig`
+        every unseen sought object (:class:`~mopor_maniskill.core.belief.BeliefConfig`
         ``seen_empty_fraction``) with no sought object on them; without one, those seen while a
         joint was open."""
         sought = set(sought)
@@ -198,9 +198,8 @@ class ViewTracker:
         cov = self.ctx.coverage
         if cov is not None:
             sizes = [spec.object(o).size for o in sought if o not in self.objects]
-            area = min((s[0] * s[1] for s in sizes), default=0.0)
-            looked = sorted(r for r in self.receptacles
-                            if area > 0 and cov.covered_fraction(r, area) >= cov.config.seen_empty_fraction)
+            looked = sorted(r for r in self.receptacles if sizes and all(
+                cov.covered_fraction(r, z) >= cov.config.seen_empty_fraction for z in sizes))
         else:
             looked = sorted(self.inside_seen)
         empty = []

@@ -107,27 +107,27 @@ def _down_frame(height_m: float, depth_m: float = 0.0, f: float = 64.0, px: int 
 def test_a_surface_seen_whole_at_enough_pixels_is_seen_empty():
     cfg = BeliefConfig()
     cov = _table_coverage(cfg)
-    cov.add_view(_down_frame(1.7))  # 1 m above the top: 4096 px per m^2 (f = 64)
-    assert cov.covered_fraction("living/table", 0.10 * 0.10) == pytest.approx(1.0)  # 41 px
-    assert cov.covered_fraction("living/table", 0.05 * 0.05) == 0.0  # 10 px < 12: too small to tell
+    cov.add_view(_down_frame(1.7))  # 1 m above the top, f = 64: ~4096 px per m^2 facing the camera
+    assert cov.covered_fraction("living/table", (0.10, 0.10, 0.1)) == pytest.approx(1.0)  # ~30-41 px
+    assert cov.covered_fraction("living/table", (0.03, 0.03, 0.03)) == 0.0  # < 4 px: too small to tell
 
 
 def test_a_far_or_hidden_surface_is_not_seen_empty():
     cfg = BeliefConfig()
     cov = _table_coverage(cfg)
-    cov.add_view(_down_frame(4.7))  # 4 m above: 64 px per m^2
-    assert cov.covered_fraction("living/table", 0.10 * 0.10) == 0.0
+    cov.add_view(_down_frame(4.7))  # 4 m above: ~256 px per m^2
+    assert cov.covered_fraction("living/table", (0.10, 0.10, 0.1)) == 0.0
     cov.add_view(_down_frame(1.7, depth_m=0.5))  # something 0.5 m in front of the camera hides it
-    assert cov.covered_fraction("living/table", 0.10 * 0.10) == 0.0
+    assert cov.covered_fraction("living/table", (0.10, 0.10, 0.1)) == 0.0
 
 
 def test_part_of_a_surface_in_view_covers_that_part_only():
     cfg = BeliefConfig()
     cov = _table_coverage(cfg)
     cov.add_view(_down_frame(1.7, f=40.0, px=40))  # a narrow view: +-0.5 m at 1 m, the table's 1 x 0.6 m fits
-    full = cov.covered_fraction("living/table", 0.2 * 0.2)
+    full = cov.covered_fraction("living/table", (0.2, 0.2, 0.1))
     cov2 = _table_coverage(cfg)
     cov2.add_view(_down_frame(1.7, f=64.0, px=32))  # +-0.25 m: a quarter-ish of the table
-    part = cov2.covered_fraction("living/table", 0.2 * 0.2)
+    part = cov2.covered_fraction("living/table", (0.2, 0.2, 0.1))
     assert full == pytest.approx(1.0) and 0.2 < part < 0.6
     assert part < cfg.seen_empty_fraction
