@@ -43,7 +43,7 @@ from mopor_maniskill.core.world_model import SkillResult
 from mopor_maniskill.skills.scene import stand_candidates
 from mopor_maniskill.skills.search import look_around, search_receptacle
 
-from .methods import MethodError, load_object
+from .methods import Method, MethodError, load_object
 
 __all__ = ["CoverageSearch", "FullKnowledge", "RandomSearch", "ReceptacleScorer", "ReceptacleSearch", "SearchLook",
            "SearchStrategy", "UODMSearch", "greedy_tour", "make_searcher", "no_scores", "register_searcher",
@@ -461,3 +461,13 @@ def make_searcher(name: str) -> SearchStrategy:
     if ":" in name:
         return load_object(name)()
     raise MethodError(f"unknown search strategy {name!r}; known: {searcher_names()} (or module:Class)")
+
+
+# ---------------------------------------------------------------------------- comparison methods
+# not registered (Table 1 lists the paper's methods); name them as module:ATTRIBUTE to mopor eval
+OURS_RANK = Method("ours-rank", "rgbd", "uodm-rank", "dsg-cql",
+                   "ours with UODM's top rank first (no index rule), Algorithm 1 lines 18-19 and 24")
+OURS_LEGACY = Method("ours-legacy", "rgbd", "uodm-legacy", "dsg-cql",
+                     "ours before the belief, the index rule and Algorithm 1 lines 18-19 and 24")
+OURS_RS_LEGACY = Method("ours-rs-legacy", "rgbd", "random-legacy", "dsg-cql",
+                        "ours-rs before Algorithm 1 lines 18-19 and 24")
