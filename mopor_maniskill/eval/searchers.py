@@ -249,18 +249,25 @@ class UODMSearch(ReceptacleSearch):
     (:func:`~mopor_maniskill.core.belief.search_index`): the object's posterior probability of
     each receptacle plus the other unseen objects' (one look serves them all), over the travel
     to it (geodesic from the agent, or the detour on the way to one of the nearest known objects
-    when that is shorter) plus the look's own metres. ``order="rank"``: the scorer's top rank
-    first wherever it is (the paper's UODM; the goal receptacle last).
+    when that is shorter) plus the look's own metres. ``node`` says what the planner sees:
+    ``"probable"`` (default) the candidates by posterior probability, so the object's node sits
+    at its most probable receptacle (the paper's predicted location) and the search the planner
+    chooses goes to the index rule's best receptacle; ``"index"`` the candidates in index order
+    (the node sits where the search would go). ``order="rank"``: the scorer's top rank first
+    wherever it is (the paper's UODM; the goal receptacle last).
     """
 
     def __init__(self, scorer: ReceptacleScorer = uodm_scores, order: str = "index", algorithm1: bool = True,
-                 belief: BeliefConfig | None = None):
+                 belief: BeliefConfig | None = None, node: str = "probable"):
         if order not in ("index", "rank"):
             raise MethodError(f"UODMSearch order must be 'index' or 'rank', got {order!r}")
         if order == "index" and not algorithm1:
             raise MethodError("UODMSearch order 'index' needs the belief (algorithm1=True)")
+        if node not in ("probable", "index"):
+            raise MethodError(f"UODMSearch node must be 'probable' or 'index', got {node!r}")
         super().__init__(scorer, algorithm1, belief)
         self.order = order
+        self.node = node
         self.goal_last = order == "rank"
         self._cost_key = None
         self._cost: dict[str, float] = {}
@@ -269,6 +276,27 @@ class UODMSearch(ReceptacleSearch):
         if self.order == "rank":
             sc = self.scores.get(episode.wm.object(oid).label, {})
             return sorted(((r, sc.get(r, 0.0)) for r in left), key=lambda t: -t[1])
+        if self.node == "probable":  # the planner's node: the most probable receptacle (the paper's P^VR)
+            return self.by_probability(episode, oid, left)
+        return self.by_index(episode, oid, left)
+
+    def by_probability(self, episode, oid, left):
+        own = episode.wm.object(oid).location or self.prior(episode, oid)
+        keep = set(left)
+        own = own.without([r for r in own.probabilities if r not in keep])
+        return sorted(((r, own.probability(r)) for r in left), key=lambda t: (-t[1], t[0]))
+
+    def look(self, episode, action: Search) -> SearchLook:
+        """With ``node="probable"`` the planner chose the object; where to look for it is the
+        index rule's best receptacle among its candidates."""
+        if self.order == "index" and self.node == "probable":
+            left = [r for r, _ in self.candidates(episode, action.object_id)]
+            best = self.by_index(episode, action.object_id, left)
+            if best:
+                action = Search(action.object_id, best[0][0])
+        return super().look(episode, action)
+
+    def by_index(self, episode, oid, left):
         wm = episode.wm
         beliefs = {o.object_id: o.location for o in wm.unseen
                    if o.location is not None and o.object_id not in episode.abandoned}
@@ -434,6 +462,7 @@ def shared_uodm():
 # ---------------------------------------------------------------------------- registry
 _SEARCHERS: dict[str, Callable[[], SearchStrategy]] = {
     "uodm": UODMSearch,
+    "uodm-index-node": partial(UODMSearch, node="index"),
     "uodm-rank": partial(UODMSearch, order="rank"),
     "uodm-legacy": partial(UODMSearch, order="rank", algorithm1=False),
     "random": RandomSearch,
@@ -465,6 +494,8 @@ def make_searcher(name: str) -> SearchStrategy:
 
 # ---------------------------------------------------------------------------- comparison methods
 # not registered (Table 1 lists the paper's methods); name them as module:ATTRIBUTE to mopor eval
+OURS_INDEX_NODE = Method("ours-index-node", "rgbd", "uodm-index-node", "dsg-cql",
+                         "ours with the unseen objects' planner nodes at the index rule's receptacle")
 OURS_RANK = Method("ours-rank", "rgbd", "uodm-rank", "dsg-cql",
                    "ours with UODM's top rank first (no index rule), Algorithm 1 lines 18-19 and 24")
 OURS_LEGACY = Method("ours-legacy", "rgbd", "uodm-legacy", "dsg-cql",
