@@ -71,3 +71,40 @@ def test_random_search_also_leaves_the_goal_receptacle_for_last_and_keeps_its_or
     other = RandomSearch()
     other.start(ep)
     assert [rid for rid, _ in other.candidates(ep, "dice_set_0")] == ranked  # seeded by the episode
+
+
+class _Coverage:
+    """A coverage stand-in: the share of each receptacle seen, whatever the object."""
+
+    def __init__(self, seen):
+        self.seen = dict(seen)
+
+    def covered_fraction(self, rid, size):
+        return self.seen.get(rid, 0.0)
+
+
+def _episode_with_coverage(seen):
+    ep = _episode()
+    box = SimpleNamespace(size=(0.1, 0.1, 0.1))
+    ep.wm = SimpleNamespace(object=lambda oid: SimpleNamespace(label="dice_set", goal=SimpleNamespace(box=box)))
+    ep.ctx = SimpleNamespace(coverage=_Coverage(seen))
+    return ep
+
+
+def test_a_receptacle_seen_empty_leaves_the_candidates_of_random_search_too():
+    ep = _episode_with_coverage({"kitchen_0/counter_0": 0.95, "bedroom_0/bed_0": 0.5})
+    s = RandomSearch()
+    s.start(ep)
+    ranked = [rid for rid, _ in s.candidates(ep, "dice_set_0")]
+    assert "kitchen_0/counter_0" not in ranked  # seen whole: Algorithm 1, line 24
+    assert "bedroom_0/bed_0" in ranked  # half seen: still a candidate (its belief is lower)
+    legacy = RandomSearch(algorithm1=False)
+    legacy.start(ep)
+    assert "kitchen_0/counter_0" in [rid for rid, _ in legacy.candidates(ep, "dice_set_0")]
+
+
+def test_when_every_receptacle_was_seen_empty_all_come_back():
+    ep = _episode_with_coverage({r: 1.0 for r in RECS})
+    s = RandomSearch()
+    s.start(ep)
+    assert sorted(rid for rid, _ in s.candidates(ep, "dice_set_0")) == sorted(RECS)
