@@ -70,8 +70,6 @@ class BeliefConfig:
     """Spacing of the sample points laid on each resting surface."""
     max_samples_per_surface: int = 600
     """Cap on a surface's sample points (the spacing grows for large surfaces)."""
-    min_probability: float = 1e-4
-    """Receptacles below this probability are not offered as candidates."""
     look_cost_open_m: float = 1.0
     """Index rule: the extra metres of a look at an open-top receptacle (the near looks)."""
     look_cost_articulated_m: float = 3.0
@@ -90,7 +88,7 @@ class BeliefConfig:
         for name in ("temperature", "goal_receptacle_weight", "sample_spacing_m", "min_object_pixels"):
             if not getattr(self, name) > 0:
                 raise BeliefError(f"BeliefConfig.{name} must be > 0, got {getattr(self, name)}")
-        for name in ("detect_prob", "seen_empty_fraction", "min_probability"):
+        for name in ("detect_prob", "seen_empty_fraction"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise BeliefError(f"BeliefConfig.{name} must be in [0, 1], got {getattr(self, name)}")
 

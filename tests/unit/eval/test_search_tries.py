@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
+import numpy as np
+
+from mopor_maniskill.core.belief import LocationBelief
 from mopor_maniskill.eval.ledgers import SearchLedger
 from mopor_maniskill.eval.searchers import RandomSearch, UODMSearch
 
@@ -108,3 +111,35 @@ def test_when_every_receptacle_was_seen_empty_all_come_back():
     s = RandomSearch()
     s.start(ep)
     assert sorted(rid for rid, _ in s.candidates(ep, "dice_set_0")) == sorted(RECS)
+
+
+class _StraightLines:
+    def distances_from(self, source, targets):
+        t = np.asarray(targets, float).reshape(-1, 2)
+        return np.hypot(t[:, 0] - source[0], t[:, 1] - source[1])
+
+
+def _belief_episode(beliefs, where):
+    """Unseen objects with beliefs, receptacles at ``where`` (id -> xy), the agent at the origin."""
+    objs = {oid: SimpleNamespace(object_id=oid, label="thing", location=b, status="unseen", current=None,
+                                 goal=SimpleNamespace(box=SimpleNamespace(size=(0.1, 0.1, 0.1))))
+            for oid, b in beliefs.items()}
+    wm = SimpleNamespace(object=lambda oid: objs[oid], unseen=tuple(objs.values()), visible=())
+    recs = [SimpleNamespace(receptacle_id=r, centroid=(x, y, 0.5), articulated=False) for r, (x, y) in where.items()]
+    goal = SimpleNamespace(goal=SimpleNamespace(receptacle_id="elsewhere"))
+    return SimpleNamespace(receptacles=recs, searches=SearchLedger(), wm=wm, spec=SimpleNamespace(object=lambda o: goal),
+                           seed=0, abandoned=set(), outcome=SimpleNamespace(n_steps=0, unseen_start=frozenset()),
+                           ctx=SimpleNamespace(coverage=None, geodesics=_StraightLines()), pose=lambda: (0.0, 0.0, 0.0))
+
+
+def test_the_index_rule_searches_a_near_receptacle_that_serves_two_objects_first():
+    where = {"near": (3.0, 0.0), "far": (12.0, 0.0), "farther": (20.0, 0.0)}
+    beliefs = {"cup_0": LocationBelief("cup_0", {"near": 0.35, "far": 0.40, "farther": 0.25}),
+               "book_0": LocationBelief("book_0", {"near": 0.5, "far": 0.1, "farther": 0.4})}
+    ep = _belief_episode(beliefs, where)
+    s = UODMSearch(scorer=lambda episode, labels: {}, node="index")
+    assert s.candidates(ep, "cup_0")[0][0] == "near"
+    # the planner's node sits at the most probable receptacle; the search goes where the index says
+    probable = UODMSearch(scorer=lambda episode, labels: {})
+    assert probable.candidates(ep, "cup_0")[0][0] == "far"
+    assert probable.by_index(ep, "cup_0", list(where))[0][0] == "near"
