@@ -67,7 +67,9 @@ class SearchStrategy(Protocol):
     """Where unseen objects are looked for, for one episode.
 
     The runner calls :meth:`start` once after the first view of the current state, then for
-    each decision :meth:`candidates` for every unseen object (an empty result gives the object
+    each decision ``update(episode)`` where the strategy has one (the receptacle strategies fold
+    the views since the last decision into the beliefs there), :meth:`candidates` for every
+    unseen object (an empty result gives the object
     up), :meth:`exploration_step` (a search step that comes before the planner's choice, or
     None), and :meth:`look` to execute a chosen search. ``episode`` is the
     :class:`~mopor_maniskill.eval.runner.EpisodeRunner` (``spec``, ``wm``, ``receptacles``,
