@@ -9,7 +9,7 @@ import mopor_maniskill.tasks  # noqa: F401  (registers the env)
 import pytest
 import torch
 
-from mopor_maniskill.core.default_episode import default_episode
+from mopor_maniskill.benchmark.generator import generate_episode
 from mopor_maniskill.perception import PerceptionConfig
 from mopor_maniskill.skills.coverage import SurfaceCoverage
 from mopor_maniskill.skills.primitives import Perceiver, SkillContext
@@ -21,7 +21,7 @@ pytestmark = pytest.mark.sim
 @pytest.fixture(scope="module")
 def env():
     torch.set_num_threads(1)
-    spec = default_episode(0)
+    spec = generate_episode("multi-10-po", 311, 0)
     e = gym.make("MoPOR-Rearrange-v1", episode=spec.to_dict(), obs_mode="rgb+depth+segmentation",
                  control_mode="pd_base_pos", camera_width=128, camera_height=128)
     yield e
@@ -35,8 +35,9 @@ def _search(env, with_stop: bool):
     ctx = SkillContext(env, perceivers=[perceiver])
     ctx.coverage = SurfaceCoverage(env)
     start = env.unwrapped.agent.base_pose2d()[0]
-    # the object on an open-top receptacle nearest to the start, searched for where it is
-    on_open = [o for o in spec.objects if not spec.receptacle(o.current.receptacle_id).articulated]
+    # the object in the first view on an open-top receptacle nearest to the start, searched for where it is
+    on_open = [o for o in spec.objects if o.observability == "visible"
+               and not spec.receptacle(o.current.receptacle_id).articulated]
     obj = min(on_open, key=lambda o: math.dist(o.current.position[:2], start[:2]))
     rec = spec.receptacle(obj.current.receptacle_id)
     mem = perceiver.memory
