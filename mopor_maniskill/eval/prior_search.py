@@ -1,17 +1,20 @@
 """The ``prior`` search strategy: UODM's search with the object-blind receptacle prior as scorer.
 
 ``ours-prior`` uses it to show what UODM's object-specific part is worth end to end: the
-receptacles are ordered by each room-receptacle pair's mean relevance over Housekeep's training
+receptacles are scored by each room-receptacle pair's mean relevance over Housekeep's training
 objects (:class:`~mopor_maniskill.policies.uodm.prior.ReceptaclePrior`, shipped as
-``policies/weights/uodm_prior.json``), the same order for every object. Everything else (the
-goal receptacle last, how a search is executed) is :class:`~.searchers.UODMSearch`'s.
+``policies/weights/uodm_prior.json``), the same scores for every object. Everything else (the
+belief made from the scores, the index rule, how a search is executed) is
+:class:`~.searchers.UODMSearch`'s.
 """
 
 from __future__ import annotations
 
-from .searchers import UODMSearch, register_searcher
+from collections.abc import Sequence
 
-__all__ = ["PriorSearch", "shared_prior"]
+from .searchers import UODMSearch, ranker_scores, register_searcher
+
+__all__ = ["PriorSearch", "prior_scores", "shared_prior"]
 
 _PRIOR = None
 
@@ -26,11 +29,17 @@ def shared_prior():
     return _PRIOR
 
 
-class PriorSearch(UODMSearch):
-    """Receptacles by the object-blind prior's score, best first (ties: the world model's order)."""
+def prior_scores(episode, labels: Sequence[str]) -> dict[str, dict[str, float]]:
+    """The object-blind prior's scores (a :data:`~.searchers.ReceptacleScorer`)."""
+    return ranker_scores(shared_prior, episode, labels)
 
-    def scorer(self):
-        return shared_prior()
+
+class PriorSearch(UODMSearch):
+    """:class:`~.searchers.UODMSearch` with the object-blind prior as its scorer."""
+
+    def __init__(self, **kwargs):
+        kwargs.setdefault("scorer", prior_scores)
+        super().__init__(**kwargs)
 
 
 register_searcher("prior", PriorSearch)

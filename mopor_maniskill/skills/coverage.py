@@ -1,0 +1,149 @@
+"""How much of each receptacle's resting surfaces the views showed, and at how many pixels.
+
+:class:`SurfaceCoverage` lays sample points on every resting surface of every receptacle (a
+grid ``sample_spacing_m`` apart, in the frame of the link that carries the surface, a centimetre
+above the plane). For each processed view it projects them into the camera: a point is *in view*
+when it lies in the image, in front of the camera, and the rendered depth at its pixel is no more
+than ``depth_tolerance_m`` in front of it (nothing between the camera and the spot: no wall,
+door, shelf or object). An in-view point's pixel scale is ``g = fx · fy / ρ²`` pixels per square metre of area facing the camera at distance
+``ρ`` (``z`` its depth along the optical axis; the pixels near the image centre), and ``u_z``
+the vertical component of the unit ray to it. Each point keeps the best ``g`` any view of the
+phase gave it, with that view's ``u_z``. An enclosed surface counts only while its enclosure
+is open.
+
+An object of size ``(x, y, h)`` resting on a point seen at ``(g, u_z)`` spans about ``g · (x·y ·
+|u_z| + h·min(x, y) · sqrt(1 - u_z²))`` pixels (its top and its narrower side, projected: a lower
+bound on a box's projected area); the point is covered for it when that is at least
+``min_object_pixels``. :meth:`SurfaceCoverage.covered_fraction` is the area-weighted share of
+covered points over the receptacle's surfaces the object fits on (free height). It feeds the
+belief's miss probability and the seen-empty test (:mod:`mopor_maniskill.core.belief`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mopor_maniskill.core.belief import BeliefConfig
+from mopor_maniskill.perception import CameraFrame
+
+from .scene import _surface_T, is_enclosure_open
+
+__all__ = ["SurfaceCoverage", "surface_samples"]
+
+_LIFT_M = 0.01
+
+
+def surface_samples(surface, spacing_m: float, max_points: int) -> np.ndarray:
+    """Sample points (N, 3) on a surface, in its link's frame: a grid with at least one point per
+    ``spacing_m`` (coarser when that would exceed ``max_points``), a centimetre above the plane."""
+    w, d = 2 * surface.hx, 2 * surface.hy
+    s = max(spacing_m, math.sqrt(max(w * d, 1e-6) / max_points))
+    nx, ny = max(1, round(w / s)), max(1, round(d / s))
+    xs = surface.cx - surface.hx + (np.arange(nx) + 0.5) * w / nx
+    ys = surface.cy - surface.hy + (np.arange(ny) + 0.5) * d / ny
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    return np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, surface.z + _LIFT_M)], axis=1)
+
+
+def _body_T(rec) -> np.ndarray:
+    """The receptacle's body frame (its footprint centre on the floor) in the world."""
+    c, s = math.cos(rec.pose.yaw), math.sin(rec.pose.yaw)
+    return np.array([[c, -s, 0, rec.pose.x], [s, c, 0, rec.pose.y], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+
+
+class SurfaceCoverage:
+    """The best pixel density each spot of each receptacle's surfaces was seen at, this phase."""
+
+    def __init__(self, env, config: BeliefConfig | None = None):
+        self.env = env
+        self.config = config = config or BeliefConfig()
+        self.spec = env.unwrapped.episode_spec
+        self._local: dict[tuple[str, str], np.ndarray] = {}
+        self._world: dict[tuple[str, str], np.ndarray] = {}  # static surfaces, world frame
+        self.best: dict[tuple[str, str], np.ndarray] = {}  # best pixel scale g per point
+        self.uz: dict[tuple[str, str], np.ndarray] = {}  # |u_z| of the view that gave it
+        self._area: dict[tuple[str, str], float] = {}
+        for rec in self.spec.receptacles:
+            for s in rec.surfaces:
+                key = (rec.id, s.id)
+                pts = surface_samples(s, config.sample_spacing_m, config.max_samples_per_surface)
+                self._local[key] = pts
+                self.best[key] = np.zeros(len(pts))
+                self.uz[key] = np.ones(len(pts))
+                self._area[key] = 4 * s.hx * s.hy
+                if s.link == "body" or not rec.articulated:
+                    T = _body_T(rec)
+                    self._world[key] = pts @ T[:3, :3].T + T[:3, 3]
+        self.n_views = 0
+
+    def _points(self, rec, s) -> np.ndarray | None:
+        key = (rec.id, s.id)
+        if s.enclosed and not is_enclosure_open(self.env, rec.id, s.id):
+            return None
+        if key in self._world:
+            return self._world[key]
+        T = _surface_T(self.env, rec, s.link)
+        return self._local[key] @ T[:3, :3].T + T[:3, 3]
+
+    def add_view(self, frame: CameraFrame) -> None:
+        """Take in one view: raise each in-view point's best density."""
+        self.n_views += 1
+        K, E, depth = frame.intrinsic, frame.extrinsic, frame.depth_m
+        R, t = E[:, :3], E[:, 3]
+        cam = frame.camera_position
+        h, w = depth.shape
+        n_c = R @ np.array([0.0, 0.0, 1.0])
+        tol = self.config.depth_tolerance_m
+        for rec in self.spec.receptacles:
+            reach = math.hypot(*rec.size[:2]) / 2 + 8.0
+            if math.hypot(rec.pose.x - cam[0], rec.pose.y - cam[1]) > reach:
+                continue
+            for s in rec.surfaces:
+                pts = self._points(rec, s)
+                if pts is None:
+                    continue
+                pc = pts @ R.T + t
+                z = pc[:, 2]
+                front = z > 0.05
+                if not front.any():
+                    continue
+                u = np.full(len(z), -1)
+                v = np.full(len(z), -1)
+                u[front] = np.floor(K[0, 0] * pc[front, 0] / z[front] + K[0, 2]).astype(int)
+                v[front] = np.floor(K[1, 1] * pc[front, 1] / z[front] + K[1, 2]).astype(int)
+                ok = front & (u >= 0) & (u < w) & (v >= 0) & (v < h)
+                if not ok.any():
+                    continue
+                idx = np.flatnonzero(ok)
+                dm = depth[v[idx], u[idx]]
+                clear = (dm <= 0) | (dm >= z[idx] - tol)
+                idx = idx[clear]
+                if not len(idx):
+                    continue
+                rho = np.linalg.norm(pc[idx], axis=1)
+                g = K[0, 0] * K[1, 1] / rho ** 2
+                uz = np.abs(pc[idx] @ n_c) / rho
+                b, bu = self.best[(rec.id, s.id)], self.uz[(rec.id, s.id)]
+                better = g > b[idx]
+                b[idx[better]] = g[better]
+                bu[idx[better]] = uz[better]
+
+    def covered_fraction(self, receptacle_id: str, size) -> float:
+        """Area-weighted share of the receptacle's surfaces (those with the free height for an
+        object of ``size`` (x, y, h); all when none has) seen at enough pixels for it."""
+        x, y, h = (float(v) for v in size)
+        rec = self.spec.receptacle(receptacle_id)
+        surfs = [s for s in rec.surfaces if s.max_height >= h] or list(rec.surfaces)
+        top, side = x * y, h * min(x, y)
+        num = den = 0.0
+        for s in surfs:
+            key = (rec.id, s.id)
+            b, uz = self.best[key], self.uz[key]
+            if not len(b):
+                continue
+            px = b * (top * uz + side * np.sqrt(np.clip(1 - uz ** 2, 0.0, 1.0)))
+            num += self._area[key] * float(np.mean(px >= self.config.min_object_pixels))
+            den += self._area[key]
+        return num / den if den > 0 else 0.0
