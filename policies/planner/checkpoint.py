@@ -10,7 +10,7 @@ import torch
 
 from mopor_maniskill.core.output_paths import atomic_write_with
 
-from .dsg import EDGE_FEATURES, NODE_FEATURES
+from .dsg import EDGE_FEATURES, NODE_LAYOUTS
 from .gnn import DSGQNet, QNetConfig
 
 CHECKPOINT_FORMAT = "mopor-dsg-cql"
@@ -26,7 +26,7 @@ def save_checkpoint(net: DSGQNet, path: str | Path, meta: dict | None = None) ->
     """Write the checkpoint atomically: an interrupted save leaves the old file (or none)."""
     blob = {
         "format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
-        "node_features": list(NODE_FEATURES), "edge_features": list(EDGE_FEATURES),
+        "node_features": list(net.node_features), "edge_features": list(EDGE_FEATURES),
         "config": net.config_dict(), "state_dict": net.state_dict(), "meta": meta or {},
     }
     return atomic_write_with(path, lambda tmp: torch.save(blob, tmp))
@@ -52,14 +52,18 @@ def load_checkpoint(path: str | Path | None = None) -> tuple[DSGQNet, dict]:
         raise CheckpointError(f"{p}: format is {ck.get('format') if isinstance(ck, dict) else type(ck)!r}, expected {CHECKPOINT_FORMAT!r}")
     if ck.get("version") != CHECKPOINT_VERSION:
         raise CheckpointError(f"{p}: checkpoint version {ck.get('version')!r}, this code reads version {CHECKPOINT_VERSION}")
-    for key, expected in (("node_features", NODE_FEATURES), ("edge_features", EDGE_FEATURES)):
-        if tuple(ck.get(key, ())) != tuple(expected):
-            raise CheckpointError(f"{p}: {key} {ck.get(key)!r} differ from this code's {list(expected)!r}")
+    node_features = tuple(ck.get("node_features", ()))
+    if node_features not in NODE_LAYOUTS:
+        raise CheckpointError(f"{p}: node_features {ck.get('node_features')!r} are none of this code's layouts "
+                              f"{[list(f) for f in NODE_LAYOUTS]!r}")
+    if tuple(ck.get("edge_features", ())) != tuple(EDGE_FEATURES):
+        raise CheckpointError(f"{p}: edge_features {ck.get('edge_features')!r} differ from this code's "
+                              f"{list(EDGE_FEATURES)!r}")
     try:
         cfg = QNetConfig(**ck["config"])
     except TypeError as exc:
         raise CheckpointError(f"{p}: bad network config {ck.get('config')!r} ({exc})") from None
-    net = DSGQNet(cfg)
+    net = DSGQNet(cfg, node_features)
     try:
         net.load_state_dict(ck["state_dict"], strict=True)
     except RuntimeError as exc:

@@ -26,22 +26,24 @@ WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 """Environment of the Ray workers: one thread each (one task per CPU)."""
 
 
-def _chunk_task(args: TrainArgs, episodes: Sequence[int]) -> Transitions:
+def _chunk_task(args: TrainArgs, episodes: Sequence[int], pool=()) -> Transitions:
     torch.set_num_threads(1)
-    return collect_chunk(args, episodes)
+    return collect_chunk(args, episodes, pool)
 
 
 def ray_collect(args: TrainArgs, chunks: Sequence[Sequence[int]], log: Callable[[str], None] = print,
-                max_retries: int = 2) -> list[Transitions]:
+                max_retries: int = 2, pool=()) -> list[Transitions]:
     """Run :func:`collect_chunk` on each chunk as one Ray task (``num_cpus=1``); return the
-    results in chunk order. Uses a running Ray if there is one, else ``ray.init(address=
+    results in chunk order (``pool``: the generated benchmark episodes' MDPs, sent to the
+    workers once). Uses a running Ray if there is one, else ``ray.init(address=
     args.ray_address)`` or a local ``ray.init(num_cpus=args.workers)`` (shut down after);
     :class:`~mopor_maniskill.ray_support.RayMissingError` without Ray."""
     with ray_runtime(RAY_FEATURE, address=args.ray_address, num_cpus=max(1, int(args.workers))) as ray:
         remote = ray.remote(num_cpus=1, max_retries=max_retries)(_chunk_task).options(
             runtime_env={"env_vars": WORKER_ENV})
         args_ref = ray.put(args)
-        refs = [remote.remote(args_ref, list(c)) for c in chunks]
+        pool_ref = ray.put(list(pool))
+        refs = [remote.remote(args_ref, list(c), pool_ref) for c in chunks]
         order = {r: i for i, r in enumerate(refs)}
         results: list[Transitions | None] = [None] * len(refs)
         pending, episodes, transitions = list(refs), 0, 0

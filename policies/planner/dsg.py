@@ -5,8 +5,15 @@ Nodes: ``0`` the agent, ``1..n`` a source node per object (current or predicted 
 Directed edges: agent -> every source; source ``i`` -> goal ``i``; goal ``i`` -> every other
 source ``j``. Edge attribute: the travel distance (the state's metric, geodesic in real
 layouts). Node features: node type, position relative to the agent, flags (unseen, blocked,
-buffer, done, occupies another's goal), and the two distances a pick-place of this object
-costs (agent -> source, source -> goal), all lengths divided by ``LENGTH_SCALE_M``.
+buffer, done, occupies another's goal), the two distances a pick-place of this object
+costs (agent -> source, source -> goal), all lengths divided by ``LENGTH_SCALE_M``, and the
+length of an unseen object's candidate list, ``log(1 + n) / log(1 + CANDIDATES_SCALE)`` capped
+at 1 (feature ``candidates_log``): bounded, so the ~20 receptacles of a run-time list and the
+1-3 left late in a search lie in the same range the network was trained on.
+
+A network records the node features it was trained with (``DSGQNet.node_features``); the one
+older layout, :data:`NODE_FEATURES_V1` (``n_candidates``: the count divided by 3, unbounded),
+is still built for checkpoints trained on it.
 
 The arrays form (:class:`DSGArrays`) is what training stores; :func:`collate` batches many of
 them straight into tensors; :meth:`DSGArrays.to_data` gives a ``torch_geometric.data.Data``.
@@ -25,10 +32,18 @@ from mopor_maniskill.core.planning import PlanningState, points_array
 
 LENGTH_SCALE_M = 10.0
 NODE_TYPES = ("agent", "source", "goal")
-NODE_FEATURES = (
+CANDIDATES_SCALE = 64
+"""candidate lists this long (or longer) give ``candidates_log`` = 1."""
+_BASE_FEATURES = (
     "is_agent", "is_source", "is_goal", "rel_x", "rel_y", "unseen", "blocked", "buffer", "done",
-    "occupies_goal", "agent_to_source", "carry", "n_candidates",
+    "occupies_goal", "agent_to_source", "carry",
 )
+NODE_FEATURES = (*_BASE_FEATURES, "candidates_log")
+"""The node features this code trains with."""
+NODE_FEATURES_V1 = (*_BASE_FEATURES, "n_candidates")
+"""The layout of checkpoints trained before ``candidates_log`` (count / 3, unbounded)."""
+NODE_LAYOUTS = (NODE_FEATURES, NODE_FEATURES_V1)
+"""Every node-feature layout this code can build (a checkpoint must name one of them)."""
 EDGE_TYPES = ("agent_source", "source_goal", "goal_source")
 EDGE_FEATURES = ("distance", "agent_source", "source_goal", "goal_source", "reversed")
 NODE_DIM = len(NODE_FEATURES)
@@ -93,8 +108,18 @@ def _node_valid(g: DSGArrays) -> np.ndarray:
     return np.concatenate([[False], g.valid, np.zeros(g.n, dtype=bool)])
 
 
-def build_dsg(state: PlanningState, include_done: bool = False) -> DSGArrays:
-    """The DSG of ``state``; done objects are left out unless ``include_done``."""
+def candidates_feature(ncand: np.ndarray, node_features: tuple[str, ...] = NODE_FEATURES) -> np.ndarray:
+    """The candidate-list feature of the layout ``node_features`` for list lengths ``ncand``."""
+    ncand = np.asarray(ncand, dtype=np.float32)
+    if node_features[-1] == "n_candidates":
+        return ncand / 3.0
+    return np.minimum(np.log1p(ncand) / np.log1p(CANDIDATES_SCALE), 1.0).astype(np.float32)
+
+
+def build_dsg(state: PlanningState, include_done: bool = False,
+              node_features: tuple[str, ...] = NODE_FEATURES) -> DSGArrays:
+    """The DSG of ``state``; done objects are left out unless ``include_done``; node features in
+    the layout ``node_features`` (one of :data:`NODE_LAYOUTS`)."""
     objs = [o for o in state.objects if include_done or not o.done]
     n = len(objs)
     m = state.metric
@@ -103,20 +128,28 @@ def build_dsg(state: PlanningState, include_done: bool = False) -> DSGArrays:
     dst = points_array([o.goal_position for o in objs])
     d_agent = m.pairwise(agent, src)[0] if n else np.zeros(0)
     d_goal_src = m.pairwise(dst, src) if n else np.zeros((0, 0))
-    carry = np.array([m.pairwise(src[k:k + 1], dst[k:k + 1])[0, 0] for k in range(n)]) if n else np.zeros(0)
+    carry = _carry(m, src, dst)
     flags = np.array([[o.unseen, o.blocked, o.buffer, o.done, bool(o.occupies_goal_of)] for o in objs],
                      dtype=np.float32).reshape(n, 5)
     ncand = np.array([len(o.candidate_receptacles) for o in objs], dtype=np.float32)
     valid = np.array([o.actionable for o in objs], dtype=bool)
     return assemble_dsg(agent[0], src, dst, flags, ncand, d_agent, carry, d_goal_src, valid,
-                        [o.object_id for o in objs])
+                        [o.object_id for o in objs], node_features)
+
+
+def _carry(m, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """Source k -> goal k for every k (one pairwise call per object)."""
+    return np.array([m.pairwise(src[k:k + 1], dst[k:k + 1])[0, 0] for k in range(len(src))]) if len(src) else np.zeros(0)
 
 
 def assemble_dsg(agent: np.ndarray, src: np.ndarray, dst: np.ndarray, flags: np.ndarray, ncand: np.ndarray,
                  d_agent: np.ndarray, carry: np.ndarray, d_goal_src: np.ndarray, valid: np.ndarray,
-                 object_ids: list[str]) -> DSGArrays:
+                 object_ids: list[str], node_features: tuple[str, ...] = NODE_FEATURES) -> DSGArrays:
     """A DSG from positions (metres), flags ``(n, 5)`` (unseen, blocked, buffer, done,
-    occupies_goal), candidate counts and distances in metres."""
+    occupies_goal), candidate counts and distances in metres; node features in the layout
+    ``node_features``."""
+    if tuple(node_features) not in NODE_LAYOUTS:
+        raise ValueError(f"node features {list(node_features)!r} are none of this code's layouts")
     n = len(object_ids)
     s = LENGTH_SCALE_M
     x = np.zeros((2 * n + 1, NODE_DIM), dtype=np.float32)
@@ -128,7 +161,7 @@ def assemble_dsg(agent: np.ndarray, src: np.ndarray, dst: np.ndarray, flags: np.
             x[block, 5:10] = flags
             x[block, 10] = d_agent / s
             x[block, 11] = carry / s
-            x[block, 12] = ncand / 3.0
+            x[block, 12] = candidates_feature(ncand, tuple(node_features))
     return DSGArrays(x=x, d_agent=(np.asarray(d_agent) / s).astype(np.float32),
                      carry=(np.asarray(carry) / s).astype(np.float32),
                      d_goal_src=(np.asarray(d_goal_src) / s).astype(np.float32).reshape(n, n),

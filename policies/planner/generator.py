@@ -4,8 +4,10 @@ A floor of ``width_m x height_m`` (open, or a grid of rooms with doorways), rece
 over it (some enclosed: fridges, cabinets), objects whose goal and current placements are on
 different receptacles. Optional: swap pairs (each sits on the other's goal), blocked goals (an
 object sits on another's goal), unseen objects ('po' on open receptacles, 'fo' inside enclosed
-ones) with a simulated UODM prediction: ``n_candidates`` receptacles, the true one at rank 0, 1,
-2 ... with probabilities ``true_rank_p``.
+ones) with a simulated UODM prediction: ``n_candidates`` receptacles (or, as at run time, every
+receptacle, the object's own goal receptacle last), the true one at rank 0, 1, 2 ... with
+probabilities ``true_rank_p`` or geometric (``true_rank_geometric_p``; at run time the shipped
+UODM puts the true receptacle of a benchmark object at mean rank ~6 of ~20).
 """
 
 from __future__ import annotations
@@ -46,10 +48,14 @@ class RandomConfig:
     """fewest receptacles in a configuration."""
     enclosed_frac: float = 0.3
     """fraction of receptacles that are enclosed (articulated, closed)."""
-    n_candidates: int = 3
-    """receptacles in the simulated UODM prediction of an unseen object."""
+    n_candidates: int | None = 3
+    """receptacles in the simulated UODM prediction of an unseen object (None: every receptacle,
+    the object's goal receptacle last, as the run-time searchers list them)."""
     true_rank_p: tuple[float, ...] = (0.6, 0.25, 0.15)
     """probability that the true receptacle is at rank 0, 1, ... of the prediction."""
+    true_rank_geometric_p: float | None = None
+    """if set, the true receptacle's rank is geometric instead: P(rank = k) ∝ p (1 - p)^k
+    (cut at the list's length); ``true_rank_p`` is then unused."""
     view_radius_m: float = 3.0
     """the MDP's visibility radius."""
     rewards: MDPRewards = field(default_factory=MDPRewards)
@@ -59,11 +65,43 @@ class RandomConfig:
 FULL = RandomConfig(layout_p=0.0)
 """The benchmark's fully observed setting: open floor, every object visible, no swaps."""
 
-PARTIAL = RandomConfig(swap_pair_frac=0.2, blocked_frac=0.1, unseen_frac=0.4, layout_p=0.0)
-"""Unseen objects (40% of all), swap pairs (N/5) and blocked goals (N/10), as the benchmark splits."""
+RUN_TIME_RANK_P = 0.18
+"""Geometric rank parameter of the simulated prediction: mean rank ~5.6 (1-based) over a full
+list, near the shipped UODM's 6.05 / 6.67 on multi-10-po / multi-20-po
+(``benchmarks/search_rank.py``)."""
 
-TRAIN = RandomConfig(swap_pair_frac=0.1, blocked_frac=0.05, unseen_frac=0.2, layout_p=0.4)
-"""The training mix: all of the above at lower rates, open floors and rooms with doorways."""
+PARTIAL = RandomConfig(swap_pair_frac=0.2, blocked_frac=0.1, unseen_frac=0.4, layout_p=0.0,
+                       n_candidates=None, true_rank_geometric_p=RUN_TIME_RANK_P)
+"""Unseen objects (40% of all), swap pairs (N/5) and blocked goals (N/10), as the benchmark
+splits; candidate lists of every receptacle, as at run time."""
+
+TRAIN = RandomConfig(swap_pair_frac=0.1, blocked_frac=0.05, unseen_frac=0.2, layout_p=0.4,
+                     n_candidates=None, true_rank_geometric_p=RUN_TIME_RANK_P)
+"""The training mix: all of the above at lower rates, open floors and rooms with doorways,
+run-time candidate lists."""
+
+TRAIN_V1 = RandomConfig(swap_pair_frac=0.1, blocked_frac=0.05, unseen_frac=0.2, layout_p=0.4)
+"""The training mix of the first shipped weights: 3-item candidate lists, true one first w.p. 0.6."""
+
+
+def _prediction(cfg: RandomConfig, rng: np.random.Generator, n_rec: int, true: int, goal: int) -> list[int]:
+    """A simulated UODM ranking of the receptacles for an object on ``true`` (see RandomConfig)."""
+    if cfg.n_candidates is None:
+        others = [int(x) for x in rng.permutation(n_rec) if int(x) not in (true, goal)]
+        slots = len(others) + 1 if goal == true else len(others)  # the true one never after the goal
+        if goal != true:
+            others.append(goal)  # the run-time searchers offer the object's own goal receptacle last
+    else:
+        k = min(cfg.n_candidates, n_rec)
+        others = [int(x) for x in rng.permutation(n_rec) if int(x) != true][: k - 1]
+        slots = k
+    if cfg.true_rank_geometric_p is not None:
+        q = cfg.true_rank_geometric_p
+        p = q * (1.0 - q) ** np.arange(slots)
+    else:
+        p = np.array(cfg.true_rank_p[:slots], dtype=np.float64)
+    rank = int(rng.choice(len(p), p=p / p.sum()))
+    return others[:rank] + [true] + others[rank:]
 
 
 def random_mdp(cfg: RandomConfig, rng: np.random.Generator, n_objects: int | None = None) -> RearrangementMDP:
@@ -138,11 +176,7 @@ def random_mdp(cfg: RandomConfig, rng: np.random.Generator, n_objects: int | Non
         r = int(rng.choice(pool))
         cur_rec[i] = r
         cur[i] = spot(r)
-        k = min(cfg.n_candidates, n_rec)
-        others = [int(x) for x in rng.permutation(n_rec) if int(x) != r][: k - 1]
-        p = np.array(cfg.true_rank_p[:k], dtype=np.float64)
-        rank = int(rng.choice(len(p), p=p / p.sum()))
-        candidates[i] = others[:rank] + [r] + others[rank:]
+        candidates[i] = _prediction(cfg, rng, n_rec, r, int(goal_rec[i]))
     agent = (float(rng.uniform(0.5, w - 0.5)), float(rng.uniform(0.5, h - 0.5)))
     return RearrangementMDP(
         positions=cur, goals=goals, agent_start=agent, metric=metric,

@@ -23,7 +23,7 @@ from torch import nn
 from torch_geometric.nn import GATv2Conv
 from torch_geometric.utils import scatter
 
-from .dsg import EDGE_DIM, NODE_DIM, GraphBatch
+from .dsg import EDGE_DIM, NODE_DIM, NODE_FEATURES, GraphBatch
 
 
 @dataclass(frozen=True)
@@ -39,11 +39,15 @@ class QNetConfig:
 
 
 class DSGQNet(nn.Module):
-    """Per-source-node Q values on a :class:`GraphBatch`."""
+    """Per-source-node Q values on a :class:`GraphBatch`.
 
-    def __init__(self, cfg: QNetConfig = QNetConfig()):
+    ``node_features``: the node-feature layout its inputs must be built in (one of
+    :data:`.dsg.NODE_LAYOUTS`; the checkpoint records it)."""
+
+    def __init__(self, cfg: QNetConfig = QNetConfig(), node_features: tuple[str, ...] = NODE_FEATURES):
         super().__init__()
         self.cfg = cfg
+        self.node_features = tuple(node_features)
         h = cfg.hidden
         self.encode = nn.Sequential(nn.Linear(NODE_DIM, h), nn.ReLU(), nn.Linear(h, h))
         self.convs = nn.ModuleList(

@@ -97,7 +97,7 @@ class QBeamPlanner:
                     continue
                 graphs.append(assemble_dsg(pts[ap], src[r], dst[r], flags[r], ncand[r], dist[ap, 1 + r],
                                            carry[r], dist[np.ix_(1 + n + r, 1 + r)], valid,
-                                           [ids[k] for k in r]))
+                                           [ids[k] for k in r], self.net.node_features))
                 metas.append((travel, ap, rem, flags, plan, r, valid))
             if not graphs:
                 break

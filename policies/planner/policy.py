@@ -31,13 +31,13 @@ class DSGCQLPlanner:
     @torch.no_grad()
     def q_values(self, state: PlanningState) -> dict[str, float]:
         """Q of every valid action, keyed by object id."""
-        g = build_dsg(state)
+        g = build_dsg(state, node_features=self.net.node_features)
         q = self.net(collate([g]))[1: g.n + 1]
         return {oid: float(q[k]) for k, oid in enumerate(g.object_ids) if g.valid[k]}
 
     @torch.no_grad()
     def act(self, state: PlanningState) -> Action:
-        g = build_dsg(state)
+        g = build_dsg(state, node_features=self.net.node_features)
         if not g.valid.any():
             raise PlanningStateError("no valid action: every object is done or blocked")
         q = self.net(collate([g]))[1: g.n + 1]

@@ -1,7 +1,10 @@
-"""``mopor planner train``: off-policy data from ε-greedy behaviour over random configurations,
-then masked per-graph CQL (Double DQN + Polyak target) on the DSG Q-network.
+"""``mopor planner train``: off-policy data from ε-greedy behaviour over random configurations
+and generated benchmark episodes, then masked per-graph CQL (Double DQN + Polyak target) on the
+DSG Q-network, with rounds of ε-greedy rollouts of the learned Q added to the data between
+phases of updates.
 
-Reads top to bottom: data collection, the update loop, evaluation, checkpoint. The options are
+Reads top to bottom: the episode pool, data collection, the update loop (phases and Q
+rollouts), evaluation, checkpoint (with the training range of every feature). The options are
 :class:`.train_args.TrainArgs`; the behaviour data come from :mod:`.data`, generated in this
 process or, with ``--backend ray``, on Ray workers (:mod:`.distributed`): the same data set for
 the same seed either way. The learner always runs here.
@@ -27,9 +30,17 @@ from mopor_maniskill.ray_support import RayMissingError, import_ray
 from .baselines import NearestPlanner
 from .checkpoint import save_checkpoint
 from .cql import cql_loss, polyak_update
-from .data import Transitions, collect_local, episode_chunks, merge_transitions
+from .data import (
+    Transitions,
+    collect_local,
+    collect_q_rollouts,
+    episode_chunks,
+    feature_range,
+    merge_transitions,
+)
 from .distributed import RAY_FEATURE, ray_collect
 from .dsg import collate
+from .episode_pool import episode_pool
 from .generator import FULL, random_mdp
 from .gnn import DSGQNet, QNetConfig
 from .mdp import run_episode
@@ -38,13 +49,13 @@ from .policy import DSGCQLPlanner
 from .train_args import TrainArgs, TrainArgsError, check_train_args
 
 
-def collect(args: TrainArgs, log: Callable[[str], None] = print) -> Transitions:
+def collect(args: TrainArgs, log: Callable[[str], None] = print, pool=()) -> Transitions:
     """All ``args.episodes`` behaviour episodes, generated where ``args.backend`` says."""
     chunks = episode_chunks(args.episodes, args.chunk_episodes)
     if args.backend == "ray":
-        parts = ray_collect(args, chunks, log)
+        parts = ray_collect(args, chunks, log, pool=pool)
     elif args.backend == "local":
-        parts = collect_local(args, chunks, log)
+        parts = collect_local(args, chunks, log, pool)
     else:
         raise ValueError(f"unknown backend {args.backend!r}: 'local' or 'ray'")
     return merge_transitions(parts)
@@ -63,12 +74,16 @@ def train(args: TrainArgs) -> dict:
         log_lines.append(line)
 
     # ---------------------------------------------------------------- data
-    data = collect(args, log)
-    s_idx = np.array(data.state)
-    a_idx = np.array(data.action)
-    r_all = torch.tensor(data.reward, dtype=torch.float32)
-    d_all = torch.tensor(data.done, dtype=torch.float32)
-    n_idx = np.array(data.next_state)
+    pool = []
+    if args.pool_frac > 0:
+        pool = episode_pool(args.pool_splits, args.pool_seed, args.pool_episodes, args.pool_cache, log)
+    data = collect(args, log, pool)
+
+    def arrays():
+        return (np.array(data.state), np.array(data.action), torch.tensor(data.reward, dtype=torch.float32),
+                torch.tensor(data.done, dtype=torch.float32), np.array(data.next_state))
+
+    s_idx, a_idx, r_all, d_all, n_idx = arrays()
     log(f"data transitions={len(a_idx)} states={len(data.states)} mean_reward={float(r_all.mean()):.3f}")
 
     # ---------------------------------------------------------------- updates
@@ -79,6 +94,8 @@ def train(args: TrainArgs) -> dict:
     opt = torch.optim.Adam(net.parameters(), lr=args.lr)
     history = []
     u = 0
+    phase_end = {round(args.updates * (k + 1) / (args.q_rounds + 1)): k for k in range(args.q_rounds)}
+    q_rewards = []
     for u in range(1, args.updates + 1):
         pick = rng.integers(len(a_idx), size=args.batch_size)
         gs = collate([data.states[i] for i in s_idx[pick]])
@@ -109,6 +126,16 @@ def train(args: TrainArgs) -> dict:
         if time.time() - t_start > args.max_minutes * 60:
             log(f"time budget reached after {u} updates")
             break
+        if u in phase_end and args.q_episodes > 0:  # ε-greedy rollouts of the learned Q join the data
+            k = phase_end[u]
+            net.eval()
+            q_data = collect_q_rollouts(args, DSGCQLPlanner(net), range(args.q_episodes), k, pool)
+            net.train()
+            data = merge_transitions([data, q_data])
+            s_idx, a_idx, r_all, d_all, n_idx = arrays()
+            q_rewards.append(float(np.mean(q_data.reward)))
+            log(f"q-rollouts round {k + 1}/{args.q_rounds} after {u} updates: episodes={args.q_episodes} "
+                f"transitions={len(q_data.action)} (data now {len(a_idx)}) mean_reward={q_rewards[-1]:.3f}")
 
     # ---------------------------------------------------------------- evaluation
     planner = DSGCQLPlanner(net)
@@ -120,8 +147,10 @@ def train(args: TrainArgs) -> dict:
         ratios.append(run_episode(mdp, planner)["ttl_m"] / opt_ttl)
         ratios_nn.append(run_episode(mdp, NearestPlanner())["ttl_m"] / opt_ttl)
     log(f"eval full N=20 greedy-Q ratio_to_oracle={np.mean(ratios):.4f} nearest={np.mean(ratios_nn):.4f}")
+    sources = {src: data.source.count(src) for src in ("expert", "q")}
     meta = {"train_args": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(args).items()},
-            "updates_done": u, "transitions": len(a_idx),
+            "updates_done": u, "transitions": len(a_idx), "transitions_by_source": sources,
+            "pool_mdps": len(pool), "feature_range": feature_range(data.states),
             "eval_full_n20_ratio": float(np.mean(ratios)), "wall_s": time.time() - t_start}
     save_checkpoint(net, args.out, meta)
     log(f"saved {args.out}")

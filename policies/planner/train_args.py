@@ -10,6 +10,7 @@ from pathlib import Path
 from mopor_maniskill.core.output_paths import OutputPathError, OutputProblem, check_output_file
 
 from .checkpoint import DEFAULT_CHECKPOINT
+from .episode_pool import DEFAULT_POOL_SPLITS, MIN_TRAIN_EPISODE_SEED
 
 DEFAULT_OUT = Path("outputs/planner/dsg_cql.pt")
 """Where ``mopor planner train`` writes without ``--out`` (relative to the working directory):
@@ -28,10 +29,30 @@ class TrainArgs:
     """fewest objects in a training configuration."""
     max_objects: int = 40
     """most objects in a training configuration."""
-    behaviour_mix: tuple[float, float, float, float] = (0.6, 0.2, 0.1, 0.1)
+    behaviour_mix: tuple[float, float, float, float] = (0.7, 0.15, 0.05, 0.1)
     """probabilities of the behaviour policies (window-hk, nearest, hp, random)."""
+    expert_window: int = 9
+    """objects the window-hk expert orders exactly (Held-Karp) per decision."""
     epsilon: tuple[float, float] = (0.05, 0.3)
     """(min, max) of the per-episode ε of the ε-greedy behaviour."""
+    pool_frac: float = 0.3
+    """share of the training episodes (behaviour and Q rollouts) run on generated benchmark
+    episodes (the pool) instead of random configurations; 0: no pool."""
+    pool_splits: tuple[str, ...] = DEFAULT_POOL_SPLITS
+    """benchmark splits of the pool."""
+    pool_episodes: tuple[int, ...] = (12, 12, 10, 10, 6)
+    """pool episodes per split (indices 0 ..), one count per --pool-splits entry."""
+    pool_seed: int = MIN_TRAIN_EPISODE_SEED
+    """generator base seed of the pool (>= 5000: disjoint from every evaluation seed)."""
+    pool_cache: Path | None = Path("outputs/planner/episodes")
+    """folder caching the pool's generated episodes and UODM rankings (None: no cache)."""
+    q_rounds: int = 2
+    """rounds of ε-greedy rollouts of the learned Q: the updates are split into q_rounds + 1
+    equal phases, and after each but the last q_episodes rollouts join the data."""
+    q_episodes: int = 200
+    """Q-rollout episodes per round."""
+    q_epsilon: tuple[float, float] = (0.05, 0.2)
+    """(min, max) of the per-episode ε of the Q rollouts."""
     updates: int = 4000
     """gradient updates."""
     batch_size: int = 32
@@ -103,13 +124,34 @@ def check_train_args(args: TrainArgs) -> None:
                           ("--eval-episodes", args.eval_episodes), ("--hidden", args.hidden),
                           ("--layers", args.layers), ("--heads", args.heads),
                           ("--log-every", args.log_every), ("--threads", args.threads),
-                          ("--workers", args.workers), ("--chunk-episodes", args.chunk_episodes)):
+                          ("--workers", args.workers), ("--chunk-episodes", args.chunk_episodes),
+                          ("--expert-window", args.expert_window)):
         _at_least(option, value, 1)
+    _at_least("--q-rounds", args.q_rounds, 0)
+    _at_least("--q-episodes", args.q_episodes, 0)
+    if args.expert_window > 12:
+        raise TrainArgsError("--expert-window", args.expert_window, "at most 12 (Held-Karp is exponential in it)")
+    if not 0.0 <= args.pool_frac <= 1.0:
+        raise TrainArgsError("--pool-frac", args.pool_frac, "it must be in [0, 1]")
+    if args.pool_frac > 0:
+        if args.pool_seed < MIN_TRAIN_EPISODE_SEED:
+            raise TrainArgsError("--pool-seed", args.pool_seed,
+                                 f"it must be >= {MIN_TRAIN_EPISODE_SEED} (evaluation seeds lie below)")
+        if len(args.pool_episodes) != len(args.pool_splits):
+            raise TrainArgsError("--pool-episodes", args.pool_episodes,
+                                 f"one count per --pool-splits entry ({len(args.pool_splits)})")
+        if any(c < 0 for c in args.pool_episodes) or sum(args.pool_episodes) < 1:
+            raise TrainArgsError("--pool-episodes", args.pool_episodes, "counts >= 0, at least one episode in all")
+        from mopor_maniskill.benchmark.splits import SPLITS
+
+        unknown = [sp for sp in args.pool_splits if sp not in SPLITS]
+        if unknown:
+            raise TrainArgsError("--pool-splits", unknown, f"known splits: {sorted(SPLITS)}")
     if args.max_objects < args.min_objects:
         raise TrainArgsError("--max-objects", args.max_objects, f"it must be >= --min-objects ({args.min_objects})")
-    lo, hi = args.epsilon
-    if not 0.0 <= lo <= hi <= 1.0:
-        raise TrainArgsError("--epsilon", args.epsilon, "(min, max) with 0 <= min <= max <= 1")
+    for option, (lo, hi) in (("--epsilon", args.epsilon), ("--q-epsilon", args.q_epsilon)):
+        if not 0.0 <= lo <= hi <= 1.0:
+            raise TrainArgsError(option, (lo, hi), "(min, max) with 0 <= min <= max <= 1")
     mix = args.behaviour_mix
     if not all(math.isfinite(w) and w >= 0 for w in mix) or sum(mix) <= 0:
         raise TrainArgsError("--behaviour-mix", mix, "four finite weights >= 0 that do not all vanish")
