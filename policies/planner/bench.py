@@ -3,7 +3,9 @@
 One row per (method, N): ``method, n_objects, episodes, ttl_m_mean, ratio_to_oracle_mean,
 success_rate, ms_per_decision``. ``ratio_to_oracle_mean`` averages ``ttl / oracle_ttl`` over
 successful episodes; ``ms_per_decision`` is the planner's thinking time divided by its
-decisions (for ``oracle``: solve time per chain). An extra ``assignment-lb`` row gives the
+decisions (for ``oracle``: solve time per chain). With ``--compare-checkpoint`` every
+``dsg-cql*`` method also runs with that checkpoint, as ``METHOD[compare]`` rows on the same
+instances (old and new weights side by side). An extra ``assignment-lb`` row gives the
 assignment lower bound (its ratio is ``lb / oracle``). Instance ``e`` of size ``N`` is drawn
 with ``numpy.random.default_rng([seed, N, e])``, so every method sees the same instances.
 """
@@ -48,6 +50,8 @@ class BenchArgs:
     """planners from the registry ('oracle' is always computed as the reference)."""
     checkpoint: Path | None = None
     """DSG-CQL checkpoint (default: the shipped one)."""
+    compare_checkpoint: Path | None = None
+    """a second DSG-CQL checkpoint: each dsg-cql* method also runs with it ('METHOD[compare]' rows)."""
     oracle_time_limit_s: float = 2.0
     """OR-Tools time limit beyond the Held-Karp size."""
     out: Path | None = None
@@ -80,9 +84,19 @@ def check_bench_args(args: BenchArgs) -> None:
         raise BenchArgsError("--oracle-time-limit-s", args.oracle_time_limit_s, "it must be > 0")
     if args.out is not None:
         check_output_file(args.out, "--out")
-    for m in args.methods:  # builds each planner once: a bad checkpoint fails here, not mid-run
-        if m != "oracle":
-            make_planner(m, checkpoint=args.checkpoint)
+    _planners(args)  # builds each planner once: a bad checkpoint fails here, not mid-run
+
+
+def _planners(args: BenchArgs) -> dict:
+    """Row name -> fresh planner, for every method but the oracle (and its [compare] twin)."""
+    out = {}
+    for m in args.methods:
+        if m == "oracle":
+            continue
+        out[m] = make_planner(m, checkpoint=args.checkpoint)
+        if args.compare_checkpoint is not None and m.startswith("dsg-cql"):
+            out[f"{m}[compare]"] = make_planner(m, checkpoint=args.compare_checkpoint)
+    return out
 
 
 def bench(args: BenchArgs, log=print) -> list[dict]:
@@ -90,9 +104,9 @@ def bench(args: BenchArgs, log=print) -> list[dict]:
     cfg = FULL if args.observability == "full" else PARTIAL
     rows = []
     for n in args.objects:
-        stats = {m: {"ttl": [], "ratio": [], "ok": [], "think": 0.0, "dec": 0} for m in args.methods if m != "oracle"}
+        planners = _planners(args)
+        stats = {m: {"ttl": [], "ratio": [], "ok": [], "think": 0.0, "dec": 0} for m in planners}
         orc = {"ttl": [], "think": 0.0, "dec": 0, "lb": []}
-        planners = {m: make_planner(m, checkpoint=args.checkpoint) for m in stats}
         for e in range(args.episodes):
             mdp = random_mdp(cfg, np.random.default_rng([args.seed, n, e]), n)
             t0 = time.perf_counter()
@@ -131,7 +145,7 @@ def bench(args: BenchArgs, log=print) -> list[dict]:
 
 
 def format_row(r: dict) -> str:
-    return (f"{r['method']:<14} N={r['n_objects']:<4} eps={r['episodes']:<3} ttl={r['ttl_m_mean']:8.2f} m  "
+    return (f"{r['method']:<22} N={r['n_objects']:<4} eps={r['episodes']:<3} ttl={r['ttl_m_mean']:8.2f} m  "
             f"ratio={r['ratio_to_oracle_mean']:.4f}  success={r['success_rate']:.3f}  "
             f"ms/decision={r['ms_per_decision']:.2f}")
 

@@ -108,6 +108,14 @@ def test_train_bad_option_is_named_before_any_work(tmp_path, no_training, capsys
     ({"epsilon": (-0.1, 0.3)}, "--epsilon"),
     ({"behaviour_mix": (0.0, 0.0, 0.0, 0.0)}, "--behaviour-mix"),
     ({"behaviour_mix": (1.0, -0.5, 0.0, 0.5)}, "--behaviour-mix"),
+    ({"q_epsilon": (0.5, 0.1)}, "--q-epsilon"),
+    ({"q_rounds": -1}, "--q-rounds"),
+    ({"expert_window": 13}, "--expert-window"),
+    ({"pool_frac": 1.5}, "--pool-frac"),
+    ({"pool_seed": 53}, "--pool-seed"),  # an evaluation seed: training episodes must not be drawn there
+    ({"pool_seed": 4999}, "--pool-seed"),
+    ({"pool_episodes": (3,)}, "--pool-episodes"),
+    ({"pool_splits": ("multi-10-po", "no-such-split"), "pool_episodes": (1, 1)}, "--pool-splits"),
 ])
 def test_train_inconsistent_options_are_named(kwargs, option):
     with pytest.raises(TrainArgsError) as e:

@@ -17,7 +17,7 @@ from mopor_maniskill.policies.planner.train_args import TrainArgs
 
 from mopor_maniskill.cli import main as mopor
 
-SMALL = TrainArgs(seed=3, episodes=6, min_objects=4, max_objects=7, chunk_episodes=6)
+SMALL = TrainArgs(seed=3, episodes=6, min_objects=4, max_objects=7, chunk_episodes=6, pool_frac=0.0, q_episodes=2)
 
 
 def assert_same(a: Transitions, b: Transitions) -> None:
@@ -75,6 +75,9 @@ def test_tiny_training_run(tmp_path):
     meta = train(TrainArgs(**{**SMALL.__dict__, "episodes": 3, "updates": 3, "batch_size": 4,
                               "eval_episodes": 1, "log_every": 1, "out": tmp_path / "q.pt"}))
     assert (tmp_path / "q.pt").is_file() and meta["updates_done"] == 3 and meta["transitions"] > 0
+    # two rounds of Q rollouts (after updates 1 and 2) joined the expert data
+    assert meta["transitions_by_source"]["expert"] > 0 and meta["transitions_by_source"]["q"] > 0
+    assert meta["transitions"] == sum(meta["transitions_by_source"].values())
 
 
 def test_cli_without_ray_says_how_to_install(monkeypatch, tmp_path, capsys):
