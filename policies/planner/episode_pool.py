@@ -20,6 +20,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from mopor_maniskill.core.output_paths import atomic_write_with
 
 from .episode_mdp import mdp_from_episode
@@ -98,14 +100,59 @@ def load_pool_episode(split: str, seed: int, index: int, cache_dir: Path | None 
     return ep
 
 
+class TableMetric:
+    """``base``'s distances memoised in one growing all-pairs table: a training MDP asks for the
+    same few dozen points (objects, goals, receptacles, buffers) thousands of times. A pair the
+    base metric calls unreachable (``inf``: e.g. a buffer on a surface whose floor cell the
+    inflated grid closes off) is priced by its straight-line distance, so that no feature of a
+    training state is infinite."""
+
+    def __init__(self, base):
+        self.base = base
+        self._index: dict[tuple[float, float], int] = {}
+        self._points = np.zeros((0, 2))
+        self._table = np.zeros((0, 0))
+
+    def _ids(self, pts: np.ndarray) -> np.ndarray:
+        keys = [(float(x), float(y)) for x, y in pts]
+        new = list(dict.fromkeys(k for k in keys if k not in self._index))
+        if new:
+            new_pts = np.array(new, dtype=np.float64).reshape(-1, 2)
+            every = np.concatenate([self._points, new_pts])
+            rows = np.asarray(self.base.pairwise(new_pts, every), dtype=np.float64)
+            straight = np.hypot(new_pts[:, None, 0] - every[None, :, 0], new_pts[:, None, 1] - every[None, :, 1])
+            rows = np.where(np.isfinite(rows), rows, straight)
+            n0, n1 = len(self._points), len(every)
+            table = np.zeros((n1, n1))
+            table[:n0, :n0] = self._table
+            table[n0:, :] = rows
+            table[:, n0:] = rows.T
+            self._table, self._points = table, every
+            for k, key in enumerate(new):
+                self._index[key] = n0 + k
+        return np.array([self._index[k] for k in keys], dtype=np.int64)
+
+    def __call__(self, p, q) -> float:
+        return float(self.pairwise(np.asarray([p], dtype=np.float64), np.asarray([q], dtype=np.float64))[0, 0])
+
+    def pairwise(self, a, b) -> np.ndarray:
+        a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
+        b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
+        if not len(a) or not len(b):
+            return np.zeros((len(a), len(b)))
+        ia, ib = self._ids(a), self._ids(b)  # may grow the table: index it only after
+        return self._table[np.ix_(ia, ib)]
+
+
 def pool_mdp(ep: PoolEpisode) -> RearrangementMDP:
-    """The planning MDP of a pool episode: geodesic distances on its floor map, CEM buffers,
-    the UODM candidate lists."""
+    """The planning MDP of a pool episode: geodesic distances on its floor map (memoised, see
+    :class:`TableMetric`), CEM buffers, the UODM candidate lists."""
     from mopor_maniskill.core.episode import EpisodeSpec
     from mopor_maniskill.core.navgrid import M2D, GeodesicDistance
 
     spec = EpisodeSpec.from_json(ep.spec_json, source=f"{ep.split}/{ep.seed}/{ep.index}")
-    return mdp_from_episode(spec, GeodesicDistance(M2D.from_episode(spec)), candidates=ep.candidates, seed=ep.index)
+    metric = TableMetric(GeodesicDistance(M2D.from_episode(spec)))
+    return mdp_from_episode(spec, metric, candidates=ep.candidates, seed=ep.index)
 
 
 def episode_pool(splits: Sequence[str], seed: int, per_split: int | Sequence[int], cache_dir: Path | None = None,

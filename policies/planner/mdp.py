@@ -232,13 +232,18 @@ class RearrangementMDP:
         """Recompute occupancy relations, blocked/swap flags and buffers."""
         done = self.done_mask
         d = np.sqrt(((self.pos[None, :, :] - self.goals[:, None, :]) ** 2).sum(-1))  # [i, k]: goal_i to obj k
-        occ = (d < self.block_radius[:, None]) & ~np.eye(self.n, dtype=bool) & ~done[None, :] & ~done[:, None]
+        # an object in its buffer occupies nothing: the buffer was chosen clear of every footprint
+        # (in the plane it may still lie near a goal: two shelves of one cabinet)
+        occ = ((d < self.block_radius[:, None]) & ~np.eye(self.n, dtype=bool) & ~done[None, :] & ~done[:, None]
+               & ~self.in_buffer[None, :])
         self.occupants = occ  # occ[i, k]: k sits on the goal of i
         known_occ = occ & self.known[None, :] & self.known[:, None]
         reach = known_occ.copy()
         for _ in range(max(1, math.ceil(math.log2(max(self.n, 2))) + 1)):
             reach = reach | ((reach.astype(np.uint8) @ reach.astype(np.uint8)) > 0)
-        self.swap = np.diag(reach).copy()
+        # an object already in its buffer is out of its swap: it waits for its goal like a
+        # blocked one and never goes to the buffer again (a loop of free moves otherwise)
+        self.swap = np.diag(reach) & ~self.in_buffer
         self.blocked = known_occ.any(1) & ~self.swap
         for i in np.flatnonzero(self.swap):
             if int(i) not in self.buffer_pos:

@@ -80,3 +80,24 @@ def test_bad_input_is_named():
     mdp = RearrangementMDP(positions=[[0, 0]], goals=[[1, 1]], agent_start=(0, 0))
     with pytest.raises(PlanningStateError, match="unknown object"):
         mdp.step(PickPlace("nope"))
+
+
+def test_a_buffer_near_the_partners_goal_neither_loops_nor_deadlocks():
+    """A generated episode's buffer can lie, in the plane, on the swap partner's goal (two
+    shelves of one cabinet). An object in its buffer occupies nothing and is never sent to the
+    buffer again (a free move, paid the occupant bonus, over and over); both reach their goals."""
+    pa, pb = (0.0, 0.0), (4.0, 0.0)
+    near_b_goal = (0.1, 0.0)  # a's buffer: 0.1 m from b's goal (= a's start)
+
+    mdp = RearrangementMDP(positions=np.array([pa, pb]), goals=np.array([pb, pa]), agent_start=(2.0, 1.0),
+                           object_ids=["a", "b"], buffer_provider=lambda i, goal, occ: near_b_goal if i == 0 else (4.0, 0.9))
+    s = mdp.reset()
+    assert s.object("a").buffer and s.object("b").buffer
+    _, _, _, info = mdp.step(PickPlace("a", "buffer"))
+    assert info.valid
+    s, reward, _, info = mdp.step(PickPlace("a", "buffer"))
+    assert not info.valid and reward == -MDPRewards().static_penalty  # no second trip to the buffer
+    assert s.object("a").blocked and not s.object("b").blocked and not s.object("b").buffer
+    mdp.step(PickPlace("b", "goal"))
+    s, _, done, _ = mdp.step(PickPlace("a", "goal"))
+    assert done and mdp.success

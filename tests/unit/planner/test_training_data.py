@@ -184,3 +184,26 @@ def test_checkpoint_keeps_its_node_layout(tmp_path):
 
     with pytest.raises(CheckpointError, match="node_features"):
         load_checkpoint(tmp_path / "bad.pt")
+
+
+def test_table_metric_memoises_and_prices_unreachable_pairs_by_straight_line():
+    from mopor_maniskill.policies.planner.episode_pool import TableMetric
+
+    class Walls:
+        calls = 0
+
+        def pairwise(self, a, b):
+            Walls.calls += len(a)
+            d = 2.0 * np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+            d[(a[:, 0] > 9)[:, None] | (b[:, 0] > 9)[None, :]] = np.inf  # nothing beyond x = 9 is reached
+            return d
+
+    m = TableMetric(Walls())
+    a = np.array([[0.0, 0.0], [3.0, 4.0]])
+    b = np.array([[3.0, 4.0], [10.0, 0.0]])
+    d = m.pairwise(a, b)
+    assert d[0, 0] == pytest.approx(10.0) and d[1, 0] == 0.0
+    assert d[0, 1] == pytest.approx(10.0)  # unreachable: the straight line, finite
+    calls = Walls.calls
+    assert np.array_equal(m.pairwise(b, a), d.T) and Walls.calls == calls  # known points: no new search
+    assert m((0.0, 0.0), (3.0, 4.0)) == pytest.approx(10.0)
