@@ -7,7 +7,8 @@ import sys
 USAGE = """usage: mopor planner <subcommand> [options]
 
 subcommands:
-  train   collect ε-greedy data on random configurations and train the DSG-CQL Q-network
+  train   collect ε-greedy data on random configurations and generated benchmark episodes, train
+          the DSG-CQL Q-network (with rounds of ε-greedy rollouts of the learned Q)
           (--backend ray: generate the data on Ray workers; same data for the same seed)
   bench   benchmark planners (dsg-cql, hp, nearest, random, ...) against the oracle; write a CSV
 
