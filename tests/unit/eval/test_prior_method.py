@@ -6,7 +6,7 @@ from types import SimpleNamespace
 
 from mopor_maniskill.eval.ledgers import SearchLedger
 from mopor_maniskill.eval.methods import get_method, method_names
-from mopor_maniskill.eval.prior_search import PriorSearch, shared_prior
+from mopor_maniskill.eval.prior_search import PriorSearch, prior_scores, shared_prior
 from mopor_maniskill.eval.searchers import make_searcher, searcher_names
 
 
@@ -14,10 +14,11 @@ def test_ours_prior_is_ours_with_the_prior_search():
     assert "ours-prior" in method_names() and "prior" in searcher_names()
     m, ours = get_method("ours-prior"), get_method("ours")
     assert (m.perception, m.planner) == (ours.perception, ours.planner)
-    assert isinstance(make_searcher(m.search), PriorSearch)
+    s = make_searcher(m.search)
+    assert isinstance(s, PriorSearch) and s.scorer is prior_scores and s.order == "index"
 
 
-def test_the_prior_search_ranks_by_the_prior_with_the_goal_last():
+def test_the_prior_search_in_rank_order_ranks_by_the_prior_with_the_goal_last():
     recs = [("kitchen_0/kitchen_cabinet_0", "kitchen", "kitchen_cabinet"), ("closet_0/shelf_0", "closet", "shelf"),
             ("kitchen_0/fridge_0", "kitchen", "fridge"), ("bedroom_0/bed_0", "bedroom", "bed")]
     goal = SimpleNamespace(goal=SimpleNamespace(receptacle_id="closet_0/shelf_0"))
@@ -28,7 +29,7 @@ def test_the_prior_search_ranks_by_the_prior_with_the_goal_last():
                                                                    for i, t, _ in recs])),
         wm=SimpleNamespace(object=lambda oid: SimpleNamespace(label="mug")),
         outcome=SimpleNamespace(unseen_start=("mug_0",), planning_s=0.0), seed=0)
-    s = PriorSearch()
+    s = PriorSearch(order="rank", algorithm1=False)  # the scorer's ranking itself (ours-prior: the index rule on it)
     s.start(ep)
     ranked = [rid for rid, _ in s.candidates(ep, "mug_0")]
     prior = shared_prior()
