@@ -5,6 +5,10 @@ successes, and paired over the episodes both and the oracle solved); EOD ``ours`
 ``ours-ge`` (the summary's pooled EOD, and the mean over the episodes that searched);
 ``ours-ge`` fails F.O. episodes; SRN ``ours-gt`` >= ``ours``. Over all splits: every TTL at or
 above the oracle's on the same episode (pairs where both succeeded), with the pairs below it.
+The search issue's targets, per split (:func:`search_checks`): TTL ``ours`` <= 1.25 x oracle and
+<= 0.88 x ``ours-rs`` (paired means over the episodes both solved), pooled EOD ``ours`` >= 1.5 x
+``ours-rs``, ``ours`` success >= 0.95 over the episodes whose goal-state exploration saw every
+object (rows without the ``goal_missed`` code).
 
     .venv/bin/python benchmarks/table1_checks.py results/table1-seed23/episodes.csv
 
@@ -33,6 +37,34 @@ def _paired_ttl(rows, split: str, a: str, b: str) -> tuple[float, float, int]:
         return math.nan, math.nan, 0
     return (sum(by[(a, i)].ttl_m for i in both) / len(both), sum(by[(b, i)].ttl_m for i in both) / len(both),
             len(both))
+
+
+def _paired_ratio(rows, split: str, a: str, b: str) -> tuple[float, int]:
+    """Mean TTL of ``a`` over mean TTL of ``b`` on the episodes of ``split`` both solved."""
+    by = {(r.method, r.episode_index): r for r in rows if r.split == split}
+    both = sorted(i for m, i in by if m == a and by[(a, i)].success and (b, i) in by and by[(b, i)].success)
+    if not both:
+        return math.nan, 0
+    return sum(by[(a, i)].ttl_m for i in both) / sum(by[(b, i)].ttl_m for i in both), len(both)
+
+
+def search_checks(rows) -> list[str]:
+    """The search issue's targets, per split (see the module docstring)."""
+    rec = {(r["split"], r["method"]): r for r in summarize(rows)}
+    out = []
+    for s in dict.fromkeys(r.split for r in rows):
+        for b, limit in (("oracle", 1.25), ("ours-rs", 0.88)):
+            q, n = _paired_ratio(rows, s, "ours", b)
+            out.append(f"{s}: TTL ours / {b} <= {limit}: {'yes' if q <= limit else 'no'} ({_f(q)}, paired over {n})")
+        e = [rec[(s, m)]["eod"] if (s, m) in rec else math.nan for m in ("ours", "ours-rs")]
+        q = e[0] / e[1] if e[1] and not math.isnan(e[1]) else math.nan
+        out.append(f"{s}: pooled EOD ours / ours-rs >= 1.5: {'yes' if q >= 1.5 else 'no'} ({_f(q)}: "
+                   f"{_f(e[0])} / {_f(e[1])})")
+        seen_all = [r for r in rows if r.split == s and r.method == "ours" and "[goal_missed]" not in r.error]
+        sr = sum(r.success for r in seen_all) / len(seen_all) if seen_all else math.nan
+        out.append(f"{s}: ours success where the exploration saw every object >= 0.95: {'yes' if sr >= 0.95 else 'no'} "
+                   f"({sum(r.success for r in seen_all)}/{len(seen_all)})")
+    return out
 
 
 def checks(rows) -> list[str]:
@@ -69,7 +101,7 @@ def checks(rows) -> list[str]:
                "paired successes)")
     out += [f"  below: {r.split} ep {r.episode_index} {r.method} {r.ttl_m:.1f} m vs oracle {r.oracle_ttl_m:.1f} m"
             for r in below]
-    return out
+    return out + search_checks(rows)
 
 
 def main(argv=None) -> None:

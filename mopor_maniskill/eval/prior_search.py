@@ -10,23 +10,19 @@ belief made from the scores, the index rule, how a search is executed) is
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 from .searchers import UODMSearch, ranker_scores, register_searcher
 
 __all__ = ["PriorSearch", "prior_scores", "shared_prior"]
 
-_PRIOR = None
-
-
+@functools.cache
 def shared_prior():
     """The shipped object-blind receptacle prior, loaded once per process."""
-    global _PRIOR
-    if _PRIOR is None:
-        from mopor_maniskill.policies.uodm.prior import ReceptaclePrior
+    from mopor_maniskill.policies.uodm.prior import ReceptaclePrior
 
-        _PRIOR = ReceptaclePrior.load()
-    return _PRIOR
+    return ReceptaclePrior.load()
 
 
 def prior_scores(episode, labels: Sequence[str]) -> dict[str, dict[str, float]]:

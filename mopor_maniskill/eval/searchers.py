@@ -27,6 +27,7 @@ class with this protocol's methods, registered with :func:`register_searcher` (o
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from abc import ABC, abstractmethod
@@ -454,17 +455,12 @@ def greedy_tour(d: np.ndarray) -> list[int]:
 
 
 # ---------------------------------------------------------------------------- shared UODM
-_UODM = None
-
-
+@functools.cache
 def shared_uodm():
     """The shipped UODM, loaded once per process."""
-    global _UODM
-    if _UODM is None:
-        from mopor_maniskill.policies.uodm import UODM
+    from mopor_maniskill.policies.uodm import UODM
 
-        _UODM = UODM.load()
-    return _UODM
+    return UODM.load()
 
 
 # ---------------------------------------------------------------------------- registry

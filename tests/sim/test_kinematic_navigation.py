@@ -2,7 +2,6 @@
 near anything movable (docs/design.md, "Simulation cost")."""
 
 import gymnasium as gym
-import mopor_maniskill.tasks  # noqa: F401  (registers the env)
 import numpy as np
 import pytest
 
@@ -13,12 +12,6 @@ from mopor_maniskill.skills.scene import movable_clearance
 pytestmark = pytest.mark.sim
 
 
-def _env():
-    env = gym.make("MoPOR-Rearrange-v1", obs_mode="rgb+depth+segmentation", control_mode="pd_base_pos",
-                   layout_seed=3, camera_width=32, camera_height=32)
-    env.reset(seed=0)
-    env.unwrapped.render_sensors_on_step = False
-    return env
 
 
 def _count_physical(env):
@@ -56,8 +49,8 @@ def _drive(env, kinematic: bool):
     return r, t, np.asarray(traj), motion.base_pose(env)
 
 
-def test_a_kinematic_drive_follows_the_physical_drive_within_two_centimetres():
-    phys_env, kin_env = _env(), _env()
+def test_a_kinematic_drive_follows_the_physical_drive_within_two_centimetres(make_small_env):
+    phys_env, kin_env = make_small_env(), make_small_env()
     phys = _drive(phys_env, False)
     calls = _count_physical(kin_env)
     kin = _drive(kin_env, True)
@@ -74,8 +67,8 @@ def test_a_kinematic_drive_follows_the_physical_drive_within_two_centimetres():
     phys_env.close(), kin_env.close()
 
 
-def test_the_base_is_driven_under_physics_next_to_an_object_on_the_floor():
-    env = _env()
+def test_the_base_is_driven_under_physics_next_to_an_object_on_the_floor(make_small_env):
+    env = make_small_env()
     u = env.unwrapped
     p = motion.base_pose(env)
     wps = _free_path(env)
@@ -92,8 +85,8 @@ def test_the_base_is_driven_under_physics_next_to_an_object_on_the_floor():
     env.close()
 
 
-def test_an_open_door_keeps_the_base_under_physics_near_it():
-    env = _env()
+def test_an_open_door_keeps_the_base_under_physics_near_it(make_small_env):
+    env = make_small_env()
     u = env.unwrapped
     rec = next(r for r in u.episode_spec.receptacles if r.articulated and any(j.kind == "revolute" for j in r.joints))
     front = rec.pose.transform(0.0, -rec.size[1] / 2 - 0.3)
@@ -104,7 +97,7 @@ def test_an_open_door_keeps_the_base_under_physics_near_it():
     env.close()
 
 
-def test_under_a_wrapper_that_watches_the_steps_every_step_is_physical():
+def test_under_a_wrapper_that_watches_the_steps_every_step_is_physical(make_small_env):
     class Counting(gym.Wrapper):
         n = 0
 
@@ -112,7 +105,7 @@ def test_under_a_wrapper_that_watches_the_steps_every_step_is_physical():
             self.n += 1
             return self.env.step(action)
 
-    env = Counting(_env())
+    env = Counting(make_small_env())
     r = motion.drive_along(env, _free_path(env), max_steps=200, clear=lambda xy: True)
     assert r.steps > 0 and env.n == r.steps
     env.close()

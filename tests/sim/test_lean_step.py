@@ -2,7 +2,6 @@
 steps still sees every one (docs/design.md, "Simulation cost")."""
 
 import gymnasium as gym
-import mopor_maniskill.tasks  # noqa: F401  (registers the env)
 import numpy as np
 import pytest
 
@@ -11,12 +10,6 @@ from mopor_maniskill.skills import motion
 pytestmark = pytest.mark.sim
 
 
-def _env():
-    env = gym.make("MoPOR-Rearrange-v1", obs_mode="rgb+depth+segmentation", control_mode="pd_base_pos",
-                   layout_seed=3, camera_width=32, camera_height=32)
-    env.reset(seed=0)
-    env.unwrapped.render_sensors_on_step = False
-    return env
 
 
 def _drive_and_carry(env):
@@ -44,9 +37,9 @@ class _Counting(gym.Wrapper):
         return self.env.step(action)
 
 
-def test_the_lean_step_moves_the_base_and_a_carried_object_exactly_as_env_step():
-    lean = _drive_and_carry(_env())
-    env = _env()
+def test_the_lean_step_moves_the_base_and_a_carried_object_exactly_as_env_step(make_small_env):
+    lean = _drive_and_carry(make_small_env())
+    env = make_small_env()
     env.unwrapped.step_base = lambda target: False  # every control step through env.step
     full = _drive_and_carry(env)
     assert lean[0] == full[0]
@@ -55,8 +48,8 @@ def test_the_lean_step_moves_the_base_and_a_carried_object_exactly_as_env_step()
     assert lean[3] == full[3]  # elapsed_steps counts the lean steps too
 
 
-def test_a_wrapper_that_watches_the_steps_sees_every_control_step():
-    env = _Counting(_env())
+def test_a_wrapper_that_watches_the_steps_sees_every_control_step(make_small_env):
+    env = _Counting(make_small_env())
     p = motion.base_pose(env)
     r = motion.drive_along(env, [(p[0] + 0.5, p[1])], max_steps=100)
     assert r.steps > 0 and env.n == r.steps
