@@ -102,5 +102,8 @@ register(Method("ours-ge", "rgbd", "coverage", "dsg-cql",
 register(Method("ours-prior", "rgbd", "prior", "dsg-cql",
                 "ours with UODM replaced by the object-blind receptacle prior (Housekeep train means)"))
 register(Method("ours-hp", "rgbd", "uodm", "hp", "ours with the greedy planner (agent->object + object->goal)"))
+register(Method("ours-belief", "rgbd", "uodm-belief", "dsg-cql",
+                "ours with Algorithm 1 lines 18-19 and 24, a belief per unseen object and the index rule"))
+register(Method("ours-rs-a1", "rgbd", "random-a1", "dsg-cql", "ours-rs with Algorithm 1 lines 18-19 and 24"))
 register(Method("oracle", "gt", "oracle", "oracle",
                 "full knowledge of every object; the optimal order, executed by the same skills"))

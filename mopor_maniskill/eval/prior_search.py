@@ -3,15 +3,16 @@
 ``ours-prior`` uses it to show what UODM's object-specific part is worth end to end: the
 receptacles are scored by each room-receptacle pair's mean relevance over Housekeep's training
 objects (:class:`~mopor_maniskill.policies.uodm.prior.ReceptaclePrior`, shipped as
-``policies/weights/uodm_prior.json``), the same scores for every object. Everything else (the
-belief made from the scores, the index rule, how a search is executed) is
-:class:`~.searchers.UODMSearch`'s.
+``policies/weights/uodm_prior.json``), the same scores for every object. Everything else is
+:class:`~.searchers.UODMSearch`'s: ``prior`` searches as ``uodm`` does (the top-ranked
+receptacle first), ``prior-belief`` as ``uodm-belief`` (the belief and the index rule).
 """
 
 from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
+from functools import partial
 
 from .searchers import UODMSearch, ranker_scores, register_searcher
 
@@ -38,4 +39,5 @@ class PriorSearch(UODMSearch):
         super().__init__(**kwargs)
 
 
-register_searcher("prior", PriorSearch)
+register_searcher("prior", partial(PriorSearch, order="rank", algorithm1=False))  # as ``uodm``
+register_searcher("prior-belief", PriorSearch)  # as ``uodm-belief``

@@ -465,12 +465,15 @@ def shared_uodm():
 
 # ---------------------------------------------------------------------------- registry
 _SEARCHERS: dict[str, Callable[[], SearchStrategy]] = {
-    "uodm": UODMSearch,
+    # the paper's searches, as Table 1 runs them (results/table1-seed53)
+    "uodm": partial(UODMSearch, order="rank", algorithm1=False),
+    "random": partial(RandomSearch, algorithm1=False),
+    # the search issue's: Algorithm 1 lines 18-19 and 24, a belief per unseen object, the index
+    # rule; selectable until they beat the paper's on a Table-1 run (docs/design.md)
+    "uodm-belief": UODMSearch,
     "uodm-index-node": partial(UODMSearch, node="index"),
     "uodm-rank": partial(UODMSearch, order="rank"),
-    "uodm-legacy": partial(UODMSearch, order="rank", algorithm1=False),
-    "random": RandomSearch,
-    "random-legacy": partial(RandomSearch, algorithm1=False),
+    "random-a1": RandomSearch,
     "coverage": CoverageSearch,
     "oracle": FullKnowledge,
 }
@@ -499,13 +502,9 @@ def make_searcher(name: str) -> SearchStrategy:
 # ---------------------------------------------------------------------------- comparison methods
 # not registered (Table 1 lists the paper's methods); name them as module:ATTRIBUTE to mopor eval
 OURS_INDEX_NODE = Method("ours-index-node", "rgbd", "uodm-index-node", "dsg-cql",
-                         "ours with the unseen objects' planner nodes at the index rule's receptacle")
+                         "ours-belief with the unseen objects' planner nodes at the index rule's receptacle")
 OURS_RANK = Method("ours-rank", "rgbd", "uodm-rank", "dsg-cql",
                    "ours with UODM's top rank first (no index rule), Algorithm 1 lines 18-19 and 24")
-OURS_LEGACY = Method("ours-legacy", "rgbd", "uodm-legacy", "dsg-cql",
-                     "ours before the belief, the index rule and Algorithm 1 lines 18-19 and 24")
-OURS_RS_LEGACY = Method("ours-rs-legacy", "rgbd", "random-legacy", "dsg-cql",
-                        "ours-rs before Algorithm 1 lines 18-19 and 24")
 
 
 from . import prior_search  # noqa: F401  registers "prior" (ours-prior's search)

@@ -14,8 +14,16 @@ def test_ours_prior_is_ours_with_the_prior_search():
     assert "ours-prior" in method_names() and "prior" in searcher_names()
     m, ours = get_method("ours-prior"), get_method("ours")
     assert (m.perception, m.planner) == (ours.perception, ours.planner)
-    s = make_searcher(m.search)
-    assert isinstance(s, PriorSearch) and s.scorer is prior_scores and s.order == "index"
+    s = make_searcher(m.search)  # searches as ours does (uodm: the top rank first), with the prior's scores
+    assert isinstance(s, PriorSearch) and s.scorer is prior_scores and s.order == "rank" and not s.algorithm1
+    b = make_searcher("prior-belief")  # as uodm-belief: the belief and the index rule
+    assert isinstance(b, PriorSearch) and b.scorer is prior_scores and b.order == "index" and b.algorithm1
+
+
+def test_the_paper_methods_search_as_table1_and_the_belief_search_is_its_own_method():
+    ours, rs, belief, rs_a1 = (make_searcher(get_method(m).search) for m in ("ours", "ours-rs", "ours-belief", "ours-rs-a1"))
+    assert (ours.order, ours.algorithm1, rs.algorithm1) == ("rank", False, False)
+    assert (belief.order, belief.algorithm1, rs_a1.algorithm1) == ("index", True, True)
 
 
 def test_the_prior_search_in_rank_order_ranks_by_the_prior_with_the_goal_last():
