@@ -160,7 +160,7 @@ class EpisodeRunner:
         self.ctx.perceivers = [self.current_perceiver]
         if isinstance(self.env, FrameRecorder):  # film the rearrangement phase
             self.env.active = True
-        if not self.search.full_knowledge:  # every view of the current state measures what it showed
+        if getattr(self.search, "algorithm1", False):  # every view of the current state measures what it showed
             self.ctx.coverage = SurfaceCoverage(self.env, getattr(self.search, "belief_config", None))
         look(self.ctx)
         pose = self.pose()
