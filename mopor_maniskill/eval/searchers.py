@@ -46,9 +46,26 @@ from mopor_maniskill.skills.search import look_around, search_receptacle
 
 from .methods import Method, MethodError, load_object
 
-__all__ = ["CoverageSearch", "FullKnowledge", "RandomSearch", "ReceptacleScorer", "ReceptacleSearch", "SearchLook",
-           "SearchStrategy", "UODMSearch", "greedy_tour", "make_searcher", "no_scores", "ranker_scores", "register_searcher",
-           "searcher_names", "uodm_scores"]
+__all__ = [
+    "CoverageSearch",
+    "FullKnowledge",
+    "PriorSearch",
+    "RandomSearch",
+    "ReceptacleScorer",
+    "ReceptacleSearch",
+    "SearchLook",
+    "SearchStrategy",
+    "UODMSearch",
+    "greedy_tour",
+    "make_searcher",
+    "no_scores",
+    "prior_scores",
+    "ranker_scores",
+    "register_searcher",
+    "searcher_names",
+    "shared_prior",
+    "uodm_scores",
+]
 
 
 @dataclass(frozen=True)
@@ -463,6 +480,31 @@ def shared_uodm():
     return UODM.load()
 
 
+@functools.cache
+def shared_prior():
+    """The shipped object-blind receptacle prior (``policies/weights/uodm_prior.json``), loaded
+    once per process."""
+    from mopor_maniskill.policies.uodm.prior import ReceptaclePrior
+
+    return ReceptaclePrior.load()
+
+
+def prior_scores(episode, labels: Sequence[str]) -> dict[str, dict[str, float]]:
+    """The object-blind receptacle prior's scores (each room-receptacle pair's mean relevance
+    over Housekeep's training objects, the same for every object): ``ours-prior``'s scorer, what
+    UODM's object-specific part is worth end to end."""
+    return ranker_scores(shared_prior, episode, labels)
+
+
+class PriorSearch(UODMSearch):
+    """:class:`UODMSearch` with the object-blind prior as its scorer (``prior``: as ``uodm``,
+    the top-ranked receptacle first; ``prior-belief``: as ``uodm-belief``)."""
+
+    def __init__(self, **kwargs):
+        kwargs.setdefault("scorer", prior_scores)
+        super().__init__(**kwargs)
+
+
 # ---------------------------------------------------------------------------- registry
 _SEARCHERS: dict[str, Callable[[], SearchStrategy]] = {
     # the paper's searches, as Table 1 runs them (results/table1-seed53)
@@ -474,6 +516,8 @@ _SEARCHERS: dict[str, Callable[[], SearchStrategy]] = {
     "uodm-index-node": partial(UODMSearch, node="index"),
     "uodm-rank": partial(UODMSearch, order="rank"),
     "random-a1": RandomSearch,
+    "prior": partial(PriorSearch, order="rank", algorithm1=False),  # as uodm
+    "prior-belief": PriorSearch,  # as uodm-belief
     "coverage": CoverageSearch,
     "oracle": FullKnowledge,
 }
@@ -506,5 +550,3 @@ OURS_INDEX_NODE = Method("ours-index-node", "rgbd", "uodm-index-node", "dsg-cql"
 OURS_RANK = Method("ours-rank", "rgbd", "uodm-rank", "dsg-cql",
                    "ours with UODM's top rank first (no index rule), Algorithm 1 lines 18-19 and 24")
 
-
-from . import prior_search  # noqa: F401  registers "prior" (ours-prior's search)

@@ -6,8 +6,13 @@ from types import SimpleNamespace
 
 from mopor_maniskill.eval.ledgers import SearchLedger
 from mopor_maniskill.eval.methods import get_method, method_names
-from mopor_maniskill.eval.prior_search import PriorSearch, prior_scores, shared_prior
-from mopor_maniskill.eval.searchers import make_searcher, searcher_names
+from mopor_maniskill.eval.searchers import (
+    PriorSearch,
+    make_searcher,
+    prior_scores,
+    searcher_names,
+    shared_prior,
+)
 
 
 def test_ours_prior_is_ours_with_the_prior_search():
