@@ -159,7 +159,8 @@ def main(argv: list[str]) -> int:
     if argv and argv[0] == "summarize":
         return _summarize(argv[1:])
     if argv and argv[0] == "methods":
+        width = max(map(len, method_names()))
         for m in method_names():
-            print(f"  {m:10s} {get_method(m).description}")
+            print(f"  {m:{width}s} {get_method(m).description}")
         return 0
     return _eval(argv)
