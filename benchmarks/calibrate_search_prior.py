@@ -23,10 +23,11 @@ import numpy as np
 from mopor_maniskill.policies.uodm import UODM, ReceptacleCandidate
 
 from mopor_maniskill.benchmark.generator import generate_episode
+from mopor_maniskill.core.belief import BeliefConfig, prior_from_scores
 
 
 def cases(spec, model: UODM):
-    """(scores over the pool, index of the true receptacle, index of the goal receptacle or -1)."""
+    """(scores by receptacle id over the pool, the true receptacle, the goal receptacle)."""
     room_type = {r.id: r.type for r in spec.layout.rooms}
     out = []
     for o in spec.objects:
@@ -34,25 +35,21 @@ def cases(spec, model: UODM):
             continue
         pool = [r for r in spec.receptacles if o.observability != "fo" or r.articulated]
         cands = [ReceptacleCandidate(room_type[r.room], r.category, r.id) for r in pool]
-        sc = dict(model.rank_receptacles(o.category, cands))
-        ids = [r.id for r in pool]
-        goal = ids.index(o.goal.receptacle_id) if o.goal.receptacle_id in ids else -1
-        out.append((np.array([sc[i] for i in ids]), ids.index(o.current.receptacle_id), goal))
+        out.append((dict(model.rank_receptacles(o.category, cands)), o.current.receptacle_id, o.goal.receptacle_id))
     return out
 
 
 def log_lik(data, t: float, goal_w: float) -> tuple[float, float, float]:
-    """(mean log-probability of the truth, top-1 hit rate, mean top probability)."""
+    """(mean log-probability of the truth, top-1 hit rate, mean top probability) under the
+    runner's own prior (:func:`~mopor_maniskill.core.belief.prior_from_scores`)."""
+    config = BeliefConfig(temperature=t, goal_receptacle_weight=goal_w)
     ll, hit, top = [], [], []
-    for s, k, g in data:
-        z = s / t
-        p = np.exp(z - z.max())
-        if g >= 0:
-            p[g] *= goal_w
-        p /= p.sum()
-        ll.append(np.log(max(p[k], 1e-12)))
-        hit.append(float(np.argmax(p) == k))
-        top.append(float(p.max()))
+    for scores, truth, goal in data:
+        p = prior_from_scores(scores, list(scores), goal, config)
+        ll.append(np.log(max(p[truth], 1e-12)))
+        best = max(p, key=p.get)
+        hit.append(float(best == truth))
+        top.append(p[best])
     return float(np.mean(ll)), float(np.mean(hit)), float(np.mean(top))
 
 
@@ -68,7 +65,7 @@ def main(argv=None) -> None:
         for seed in a.seeds:
             for i in range(a.episodes):
                 data.extend(cases(generate_episode(split, seed, i), model))
-    on_goal = np.mean([k == g for _, k, g in data])
+    on_goal = np.mean([truth == goal for _, truth, goal in data])
     n_pool = np.mean([len(s) for s, _, _ in data])
     goal_w = max(on_goal * (n_pool - 1) / max(1 - on_goal, 1e-6), 1e-3)  # uniform-share equivalent
     print(f"{len(data)} unseen objects, pool {n_pool:.1f} receptacles, on own goal receptacle {on_goal:.3f} "

@@ -14,6 +14,7 @@ from .episode import Pose2D
 
 __all__ = [
     "AGENT_RADIUS_M",
+    "BASE_TOP_M",
     "CAMERA_FAR_M",
     "CAMERA_FORWARD_M",
     "CAMERA_FOV_RAD",
@@ -26,6 +27,8 @@ __all__ = [
 ]
 
 AGENT_RADIUS_M = 0.22
+BASE_TOP_M = 0.45
+"""Height of the top of the base's collision cylinder: a thing lower than this can be hit by the base."""
 CAMERA_HEIGHT_M = 1.3
 CAMERA_FORWARD_M = 0.05
 CAMERA_PITCH_RAD = 0.4363   # 25 degrees down

@@ -5,22 +5,24 @@ may take over the step while it explores (the coverage baseline), and executes a
 (lines 17-24). The runner never tests a method's name: a method names its strategy, and
 :func:`make_searcher` builds it from the registry. Registered here:
 
-- ``uodm``: a belief per unseen object (prior from UODM's scores, Bayes after every view) and
-  the index rule: the receptacle with the most expected unseen objects per metre of travel
-  (``ours``);
-- ``uodm-rank``: UODM's top-ranked receptacle first, wherever it is (the paper's ordering);
-- ``random``: one uniformly random receptacle order per object (the paper's Ours-RS);
-- ``uodm-legacy``, ``random-legacy``: ``uodm-rank`` and ``random`` without Algorithm 1's lines
-  18-19 and 24 (searches run their looks to the end, the receptacle searched leaves every
-  candidate list): the behaviour before them, for comparison;
+- ``uodm``: UODM's top-ranked receptacle first, wherever it is (the paper's method: ``ours``,
+  ``ours-gt``, ``ours-hp``); ``prior``: the same with the object-blind receptacle prior's scores
+  (``ours-prior``); ``random``: one uniformly random receptacle order per object (``ours-rs``).
+  A search runs its looks to the end and the receptacle searched leaves every candidate list,
+  as ``results/table1-seed53`` ran them;
+- the search issue's, with Algorithm 1's lines 18-19 and 24 and a belief per unseen object
+  (prior from the scorer, Bayes after every view): ``uodm-belief`` (``ours-belief``: the index
+  rule, the receptacle with the most expected unseen objects per metre of travel),
+  ``prior-belief``, ``uodm-index-node``, ``uodm-rank`` (UODM's top rank first) and
+  ``random-a1`` (``ours-rs-a1``);
 - ``coverage``: before any rearranging, a greedy tour of viewpoints (room centres, then a point
   in front of every receptacle), looking around at each, never opening anything (Ours-GE);
 - ``oracle``: full knowledge: every object's current pose and every goal is known from the
   start, so nothing is ever searched.
 
-The receptacle strategies but ``uodm`` offer an object's own goal receptacle last (the shuffle
-moved it away from there); ``uodm``'s prior down-weights it only (some objects rest, moved, on
-their own goal receptacle). A user strategy is a
+The receptacle strategies but the index rule's offer an object's own goal receptacle last (the
+shuffle moved it away from there); the index rule's prior down-weights it only (some objects
+rest, moved, on their own goal receptacle). A user strategy is a
 class with this protocol's methods, registered with :func:`register_searcher` (or named as
 ``module:Class`` in a method, see :mod:`.methods`).
 """
@@ -271,7 +273,7 @@ class ReceptacleSearch(ABC):
 class UODMSearch(ReceptacleSearch):
     """Receptacles for an unseen object by its belief (prior from ``scorer``, UODM's by default).
 
-    ``order="index"`` (``ours``): the index rule, expected unseen objects shown per metre
+    ``order="index"`` (``uodm-belief``, ``ours-belief``): the index rule, expected unseen objects shown per metre
     (:func:`~mopor_maniskill.core.belief.search_index`): the object's posterior probability of
     each receptacle plus the other unseen objects' (one look serves them all), over the travel
     to it (geodesic from the agent, or the detour on the way to one of the nearest known objects
@@ -280,7 +282,8 @@ class UODMSearch(ReceptacleSearch):
     at its most probable receptacle (the paper's predicted location) and the search the planner
     chooses goes to the index rule's best receptacle; ``"index"`` the candidates in index order
     (the node sits where the search would go). ``order="rank"``: the scorer's top rank first
-    wherever it is (the paper's UODM; the goal receptacle last).
+    wherever it is (the goal receptacle last; with ``algorithm1=False`` the paper's search,
+    registered as ``uodm``).
     """
 
     def __init__(self, scorer: ReceptacleScorer = uodm_scores, order: str = "index", algorithm1: bool = True,

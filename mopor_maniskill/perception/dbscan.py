@@ -113,11 +113,10 @@ def dbscan_labels(points: np.ndarray, eps: float, min_points: int) -> np.ndarray
         return _open3d_labels(pts, eps, min_points)
 
     root = np.array([uf.find(int(c)) for c in range(len(uf.parent))])[comp]
-    _, first = np.unique(root, return_index=True)  # core_idx ascending: first = lowest index
-    order = np.argsort(first)
-    rank = np.empty(len(order), dtype=np.int64)
-    rank[order] = np.arange(len(order))
-    labels[core_idx] = rank[np.searchsorted(np.unique(root), root)]
+    _, first, which = np.unique(root, return_index=True, return_inverse=True)  # core_idx ascending: first = lowest
+    rank = np.empty(len(first), dtype=np.int64)
+    rank[np.argsort(first)] = np.arange(len(first))
+    labels[core_idx] = rank[which.reshape(-1)]
 
     border = np.flatnonzero(~core)
     if len(border):

@@ -118,7 +118,8 @@ class SkillContext:
 
     # -------------------------------------------------------------- perception
     def process(self, obs) -> tuple[set[str], set[str]]:
-        """Run perception on one observation; returns (object ids, receptacle ids) seen."""
+        """Run perception on one observation (and feed the frame to :attr:`coverage`); returns
+        (object ids, receptacle ids) seen."""
         t = time.perf_counter()
         try:
             frame = CameraFrame.from_obs(obs)
@@ -128,6 +129,8 @@ class SkillContext:
             for p in self.perceivers:
                 p.memory.add(detect(frame, table, p.config, gt_boxes=boxes, labels=p.labels, rng=p.rng))
             seen = detect(frame, table, self.watch, gt_boxes=boxes)
+            if self.coverage is not None:
+                self.coverage.add_view(frame)
             return ({d.instance_id for d in seen if d.kind == "object"},
                     {d.instance_id for d in seen if d.kind == "receptacle"})
         finally:
@@ -188,10 +191,6 @@ class ViewTracker:
     def view(self, obs=None) -> None:
         obs = self.ctx.current_obs() if obs is None else obs
         objs, recs = self.ctx.process(obs)
-        if self.ctx.coverage is not None:
-            t = time.perf_counter()
-            self.ctx.coverage.add_view(CameraFrame.from_obs(obs))
-            self.ctx.perception_s += time.perf_counter() - t
         self.objects |= objs
         self.receptacles |= recs
         self.inside_seen |= {r for r in recs if any_joint_open(self.ctx.env, r)}

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from mopor_maniskill.core.agent_model import AGENT_RADIUS_M, REACH_M
+from mopor_maniskill.core.agent_model import AGENT_RADIUS_M, BASE_TOP_M, REACH_M
 from mopor_maniskill.core.boxes import Box3D, BoxArray, boxes_overlap_matrix, points_in_footprints
 from mopor_maniskill.core.episode import EpisodeSpec, Pose2D, ReceptacleSpec
 from mopor_maniskill.core.furniture import build_furniture
@@ -123,11 +123,6 @@ def swing_clearance(rec: ReceptacleSpec, xy) -> float:
             d = math.hypot(ddx, ddy)
         best = min(best, d)
     return best
-
-
-BASE_TOP_M = 0.45
-"""Height of the top of the base's collision cylinder (the URDF): a thing lower than this can be
-hit by the base."""
 
 
 def movable_clearance(env, margin_m: float = 0.05, open_min_fraction: float = 0.02):

@@ -17,6 +17,7 @@ probable one.
 from __future__ import annotations
 
 import warnings
+from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -174,15 +175,16 @@ class PairScores:
     score: np.ndarray
 
 
-class ReceptacleRanker:
+class ReceptacleRanker(ABC):
     """The ranking calls a searcher uses, from a subclass's ``score_pairs(objects, rooms,
     receptacles) -> scores`` (higher = more probable): UODM and the object-blind prior
     (:class:`~.prior.ReceptaclePrior`) both offer them."""
 
+    @abstractmethod
     def score_pairs(
         self, objects: Sequence[str], rooms: Sequence[str], receptacles: Sequence[str]
     ) -> np.ndarray:
-        raise NotImplementedError
+        """One score per ``(objects[i], rooms[i], receptacles[i])`` triple, higher = more probable."""
 
     def score_matrix(
         self, object_labels: Sequence[str], receptacles: Sequence[ReceptacleCandidate]

@@ -186,18 +186,13 @@ class MoPORRearrangeEnv(BaseEnv):
         that path does not apply (GPU sim, another control mode, rendering every step); the
         caller then calls :meth:`step`.
         """
-        if self.gpu_sim_enabled or self.render_sensors_on_step or self.control_mode != "pd_base_pos":
+        if self.render_sensors_on_step:
             return False
         action = np.asarray(target, dtype=np.float32).reshape(-1)
         if np.isnan(action).any():
             raise ValueError(f"base target must not be NaN, got {action}")
-        base = self.agent.controller.controllers["base"]
-        if base.config.use_delta or base.config.interpolate:
+        if not self._drive_base_to(action):
             return False
-        base._step = 0
-        base._target_qpos = torch.from_numpy(action[None].copy())
-        for joint, value in zip(base.joints, action, strict=True):
-            joint._objs[0].drive_target = np.array([value], dtype=np.float32)
         self._before_control_step()
         for _ in range(self._sim_steps_per_control):
             self.agent.before_simulation_step()
@@ -206,6 +201,21 @@ class MoPORRearrangeEnv(BaseEnv):
             self._after_simulation_step()
         self._after_control_step()
         self._elapsed_steps += 1
+        return True
+
+    def _drive_base_to(self, action: np.ndarray) -> bool:
+        """Set the base drive's target to ``action`` (float32 ``(x, y, yaw)``) as its controller's
+        ``set_action`` would; False, having done nothing, where the skills' lean steps do not
+        apply (GPU sim, another control mode, a delta or interpolating controller)."""
+        if self.gpu_sim_enabled or self.control_mode != "pd_base_pos":
+            return False
+        base = self.agent.controller.controllers["base"]
+        if base.config.use_delta or base.config.interpolate:
+            return False
+        base._step = 0
+        base._target_qpos = torch.from_numpy(action[None].copy())
+        for joint, value in zip(base.joints, action, strict=True):
+            joint._objs[0].drive_target = np.array([value], dtype=np.float32)
         return True
 
     _base_last = None  # (base pose before the last control step, that step's target)
@@ -218,13 +228,10 @@ class MoPORRearrangeEnv(BaseEnv):
         targets ``target`` and a held object follows. Nothing resolves contacts: the caller checks
         that the way is clear. Returns False, having done nothing, where this does not apply (GPU
         sim, a control mode other than ``pd_base_pos``)."""
-        if self.gpu_sim_enabled or self.control_mode != "pd_base_pos":
-            return False
         t1 = np.asarray(target, dtype=np.float64).reshape(-1)
         if t1.shape != (3,) or not np.isfinite(t1).all():
             raise ValueError(f"base target must be three finite numbers (x, y, yaw), got {target!r}")
-        base = self.agent.controller.controllers["base"]
-        if base.config.use_delta or base.config.interpolate:
+        if not self._drive_base_to(t1.astype(np.float32)):
             return False
         art = self.agent.robot._objs[0]
         q1 = np.asarray(art.qpos[:3], dtype=np.float64)
@@ -238,11 +245,6 @@ class MoPORRearrangeEnv(BaseEnv):
         dt = 1.0 / self.control_freq
         art.qpos = q2.astype(np.float32)
         art.qvel = ((q2 - q1) / dt).astype(np.float32)
-        action = t1.astype(np.float32)
-        base._step = 0
-        base._target_qpos = torch.from_numpy(action[None].copy())
-        for joint, value in zip(base.joints, action, strict=True):
-            joint._objs[0].drive_target = np.array([value], dtype=np.float32)
         self._follow_held()
         self._elapsed_steps += 1
         return True
