@@ -16,6 +16,7 @@ import sys
 import time
 from collections import Counter
 from dataclasses import dataclass
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -32,7 +33,9 @@ from mopor_maniskill.skills.tidy import scripted_tidy
 
 USAGE = ("usage: mopor skills check [--split S] [--episodes N] [--seed S] ...\n"
          "       mopor skills perception [--split S] [--episodes N] [--seed S] [--miss-rate P] ...\n"
-         "subcommands: check (scripted tidy), perception (goal-state exploration: rgbd against gt)")
+         "       mopor skills recall [--splits S ...] [--episodes N] [--seed S] [--method M] [--workers W] --out DIR\n"
+         "subcommands: check (scripted tidy), perception (goal-state exploration: rgbd against gt),\n"
+         "             recall (goal-state exploration: which objects a method's perception finds, by size and place)")
 
 
 @dataclass(frozen=True)
@@ -182,6 +185,104 @@ def perception(args: PerceptionArgs) -> int:
     return 0
 
 
+@dataclass(frozen=True)
+class RecallArgs:
+    """Goal-state exploration of benchmark episodes as a method's runner does it; writes one row
+    per object (found or not, by size and by where it sits) to ``OUT/objects.csv``, one per
+    episode to ``OUT/episodes.csv``, and prints the recall tables."""
+
+    out: Path
+    """Output folder (created); with ``--resume`` the episodes already in it are skipped."""
+    splits: tuple[str, ...] = ("multi-10-po",)
+    """Benchmark splits."""
+    episodes: int = 10
+    """Episodes per split (indices 0 .. episodes-1)."""
+    seed: int = 0
+    """Base seed of the generator."""
+    method: str = "ours"
+    """Method whose exploration and perception settings are used (``mopor eval methods``)."""
+    workers: int = 1
+    """Worker processes (one env each)."""
+    camera: int = 128
+    """Egocentric camera width and height (pixels)."""
+    resume: bool = False
+    """Keep the rows already in ``out`` and run only the missing episodes."""
+
+
+def _recall_task(job):
+    """One episode of ``mopor skills recall`` (a worker process): (EpisodeRecall, rows) or an error."""
+    split, seed, index, method, camera = job
+    from mopor_maniskill.eval.config import EvalConfig
+    from mopor_maniskill.eval.episode_task import make_env
+    from mopor_maniskill.eval.exploration_recall import explore_episode
+
+    torch.set_num_threads(1)
+    try:
+        spec = generate_episode(split, seed, index)
+    except Exception as exc:  # noqa: BLE001  (a split the generator cannot fill: reported, the rest run)
+        return split, index, None, f"generator failed: {exc}"
+    config = EvalConfig(camera=camera)
+    env = make_env(spec, config)
+    try:
+        return split, index, explore_episode(env, spec, method, seed, index, config), ""
+    finally:
+        env.close()
+
+
+def recall(args: RecallArgs) -> int:
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
+
+    from mopor_maniskill.eval.exploration_recall import (
+        EpisodeRecall,
+        ObjectRecall,
+        read_rows,
+        recall_table,
+        write_rows,
+    )
+    from mopor_maniskill.eval.methods import get_method
+
+    get_method(args.method)  # an unknown method fails here, before any episode runs
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    ep_csv, obj_csv = out / "episodes.csv", out / "objects.csv"
+    if not args.resume:
+        for f in (ep_csv, obj_csv):
+            f.unlink(missing_ok=True)
+    done = {(e.split, e.index) for e in read_rows(ep_csv, EpisodeRecall)} if ep_csv.exists() else set()
+    jobs = [(s, args.seed, i, args.method, args.camera) for s in args.splits for i in range(args.episodes)
+            if (s, i) not in done]
+    t0 = time.perf_counter()
+    failed = 0
+
+    def record(result):
+        nonlocal failed
+        split, index, value, err = result
+        if value is None:
+            failed += 1
+            print(f"{split} {index}: {err}")
+            return
+        ep, rows = value
+        write_rows(ep_csv, [ep])
+        write_rows(obj_csv, rows)
+        print(f"{split} {index}: found {ep.n_found}/{ep.n_objects}, {ep.exploration_m:.1f} m, {ep.n_views} views, "
+              f"{ep.seconds:.1f} s" + (f"; missed {ep.missed}" if ep.missed else ""), flush=True)
+
+    if args.workers <= 1:
+        for job in jobs:
+            record(_recall_task(job))
+    else:
+        with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
+            for result in pool.map(_recall_task, jobs):
+                record(result)
+    if not ep_csv.exists():
+        print("no episode could be run", file=sys.stderr)
+        return 1
+    print(f"{len(jobs) - failed} episodes explored in {time.perf_counter() - t0:.0f} s ({failed} not generated)")
+    print(recall_table(read_rows(obj_csv, ObjectRecall), read_rows(ep_csv, EpisodeRecall)))
+    return 0
+
+
 def main(argv: list[str]) -> int:
     if not argv or argv[0] in ("-h", "--help"):
         print(USAGE)
@@ -190,5 +291,7 @@ def main(argv: list[str]) -> int:
         return check(tyro.cli(CheckArgs, args=argv[1:], prog="mopor skills check"))
     if argv[0] == "perception":
         return perception(tyro.cli(PerceptionArgs, args=argv[1:], prog="mopor skills perception"))
+    if argv[0] == "recall":
+        return recall(tyro.cli(RecallArgs, args=argv[1:], prog="mopor skills recall"))
     print(f"mopor skills: unknown subcommand {argv[0]!r}\n{USAGE}", file=sys.stderr)
     return 2

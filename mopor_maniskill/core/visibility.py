@@ -31,7 +31,7 @@ from .receptacle_catalog import receptacle_category
 from .walls import wall_segments
 
 __all__ = ["OPEN_LOOK_DISTANCES_M", "ObjectVisibility", "VisibilityConfig", "object_visibility", "open_view_pixels",
-           "scene_boxes"]
+           "points_in_view", "scene_boxes"]
 
 Label = Literal["visible", "hidden", "ambiguous"]
 
@@ -263,3 +263,25 @@ def open_view_pixels(rec: ReceptacleSpec, xyz, size, static_opened: np.ndarray,
         dist = float(np.linalg.norm(np.asarray(xyz, dtype=float) - cam_pos))
         best = max(best, frac * (f * extent / max(dist, 1e-3)) ** 2)
     return best
+
+
+def points_in_view(points, pose: Pose2D, occluders: np.ndarray, cfg: VisibilityConfig = VisibilityConfig()
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Which of ``points`` (N, 3) the head camera at base ``pose`` sees, and their camera rays.
+
+    A point is seen when it projects inside the image (``cfg.border_px`` in) in front of the
+    camera and the segment to it crosses none of ``occluders`` ((M, 6) AABBs, e.g.
+    :func:`scene_boxes`). Returns (seen (N,) bool, rays (N, 3): point minus camera position)."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    cam_pos, cam_R = camera_pose(pose)
+    _u, _v, _depth, ok = _project(pts, cam_pos, cam_R, cfg, cfg.border_px)
+    seen = np.zeros(len(pts), dtype=bool)
+    if ok.any():
+        idx = np.flatnonzero(ok)
+        boxes = np.asarray(occluders, dtype=np.float64).reshape(-1, 6)
+        # only boxes that overlap the hull of the camera and the points can block a ray
+        lo = np.minimum(pts[idx].min(axis=0), cam_pos)
+        hi = np.maximum(pts[idx].max(axis=0), cam_pos)
+        near = np.all(boxes[:, :3] <= hi, axis=1) & np.all(boxes[:, 3:] >= lo, axis=1)
+        seen[idx[~_rays_blocked(cam_pos, pts[idx], boxes[near])]] = True
+    return seen, pts - cam_pos

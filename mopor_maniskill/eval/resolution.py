@@ -50,11 +50,12 @@ class KnownCollisions:
         d, _ = self._floor.query(np.asarray(centres, dtype=float).reshape(-1, 3)[:, :2])
         return d <= REACH_M - 0.3
 
-    def resolve(self, wm: WorldModel, skip: set[str]) -> CollisionResolution | None:
-        """Swaps, blocked goals and CEM buffers; goals of objects not yet seen are kept clear."""
+    def resolve(self, wm: WorldModel, skip: set[str], obstacles=()) -> CollisionResolution | None:
+        """Swaps, blocked goals and CEM buffers; goals of objects not yet seen, and the boxes of
+        ``obstacles`` (objects the goal state never showed), are kept clear."""
         fps = self.footprints(wm, skip)
         if not fps:
             return None
         grid = ReceptacleGrid.from_surfaces(surfaces_of(self.ctx.spec))
-        keep = [o.goal.box for o in wm.objects if o.current is None]
+        keep = [o.goal.box for o in wm.objects if o.current is None] + list(obstacles)
         return resolve_collisions(fps, grid, reachable=self.reachable, keep_clear=keep, seed=self.seed)

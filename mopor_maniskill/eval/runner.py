@@ -67,6 +67,7 @@ from .oracle_queue import oracle_planner
 from .records import Decision, EpisodeOutcome, StepRecord
 from .resolution import KnownCollisions
 from .searchers import make_searcher
+from .strangers import Strangers
 from .video import FrameRecorder
 
 __all__ = ["EPISODE_PLANNERS", "EpisodeRunner", "where", "with_missed_goals"]
@@ -110,6 +111,7 @@ class EpisodeRunner:
         self.stall = StallDetector()
         self.collisions = KnownCollisions(self.ctx, self.seed)
         self.abandoned: set[str] = set()
+        self.strangers = Strangers()  # current-state objects the goal state never showed
         self.planned_buffers: dict = {}  # buffers an episode planner promised (object id -> ResolvedGoal)
         self.outcome = EpisodeOutcome()
         self.wm: WorldModel | None = None
@@ -179,7 +181,9 @@ class EpisodeRunner:
     def observe(self) -> WorldModel:
         """Fold the current-phase memory into the world model (discoveries included)."""
         known = {o.object_id for o in self.wm.objects}
-        entries = [e for e in self._fused(self.current_perceiver.memory.objects) if e.object_id in known]
+        seen = self._fused(self.current_perceiver.memory.objects)
+        self.strangers.note(seen, known)
+        entries = [e for e in seen if e.object_id in known]
         self.wm = not_done_while_missed(self.wm.with_observations(entries, self.pose()), self.carries.missed_goal)
         return self.wm
 
@@ -214,7 +218,7 @@ class EpisodeRunner:
         rec_pos = self.search.receptacle_positions(
             self, {r.receptacle_id: (r.centroid[0], r.centroid[1]) for r in self.receptacles})
         wm = self.wm.with_candidates({oid: tuple(r for r, _ in c) for oid, c in cands.items()})
-        res = self.collisions.resolve(self.wm, self.abandoned)
+        res = self.collisions.resolve(self.wm, self.abandoned, self.strangers.boxes())
         wm = replace(wm, objects=tuple(o for o in wm.objects if o.object_id not in self.abandoned))
 
         def state_with(skip: set[str]) -> PlanningState:
@@ -224,7 +228,12 @@ class EpisodeRunner:
             return replace(planning_state_from_world_model(wm, buffers, rec_pos), metric=self.metric)
 
         state = state_with(self.carries.in_buffer)
-        action = self.search.exploration_step(self, [o.object_id for o in wm.unseen])
+        action = None
+        blocker = self.strangers.blocking(wm)
+        if blocker is not None:  # a stranger on a known goal: move it off first (once)
+            action = PickPlace(blocker, "buffer")
+        if action is None:
+            action = self.search.exploration_step(self, [o.object_id for o in wm.unseen])
         if action is None and not any(o.actionable for o in state.objects):
             # everything left is blocked: let buffered objects move on to new buffers, and if
             # that is not enough break the cycle by buffering the nearest blocked object
@@ -266,6 +275,8 @@ class EpisodeRunner:
         try:
             if isinstance(a, Search):
                 step = self._search(index, a)
+            elif a.object_id in self.strangers.seen:
+                step = self._clear_stranger(index, a.object_id)
             else:
                 step = self._carry(index, a.object_id, a.target, decision.resolution)
         except Exception:
@@ -379,6 +390,33 @@ class EpisodeRunner:
         return StepRecord(index, "pick-place" if target == "goal" else "buffer", oid, target, not reason, note,
                           travelled, found, failures=failures, lost=lost)
 
+    def _clear_stranger(self, index: int, sid: str) -> StepRecord:
+        """Move stranger ``sid`` (not in the goal state) off a known goal to a free spot, once."""
+        self.strangers.cleared.add(sid)
+        run = SkillRun(self.ctx)
+        was = self.strangers.seen[sid].centroid
+        reason, failures = "", ()
+        fb = find_buffer(self.ctx, sid, was[:2])
+        if fb is None:
+            reason, failures = f"no free spot for {sid}", (SkillStatus.NO_BUFFER,)
+        else:
+            xyz = np.asarray(fb[2], float)
+            try:
+                carry(run, sid, (fb[0], fb[1]), lambda: xyz, 0.0)
+            except CarryFailed as exc:
+                reason, failures = str(exc), (exc.result.status,)
+        if reason and self.u.held_object == sid:
+            stash(run, sid, was[:2])
+        if not reason:
+            self.abandoned.difference_update(
+                self.carries.cleared(self.abandoned, lambda a: self.wm.object(a).goal.centroid, was))
+        self.strangers.forget(sid)
+        self.current_perceiver.memory.forget("object", sid)
+        found, lost = self._after_move(None, ok=not reason)
+        note = reason or f"{sid} is not in the goal state: moved off a goal"
+        return StepRecord(index, "buffer", sid, "buffer", not reason, note,
+                          float(sum(r.traversal_m for r in run.results)), found, failures=failures, lost=lost)
+
     def _after_move(self, oid: str | None, ok: bool, placed_at=None, before: set[str] | None = None,
                     at_goal: bool = False, placed_yaw: float = 0.0) -> tuple[tuple[str, ...], tuple[str, ...]]:
         """Update the world model after a skill: the moved object where it was put, at the
@@ -408,6 +446,7 @@ class EpisodeRunner:
                 wm = wm.with_object(oid, current=None, status="unseen")
         known = {x.object_id for x in wm.objects}
         seen = self._fused(mem.objects)
+        self.strangers.note(seen, known)
         others = [e for e in seen if e.object_id in known and (e.object_id != oid or not ok)]
         self.wm = not_done_while_missed(wm.with_observations(others, self.pose()), self.carries.missed_goal)
         unseen = {o.object_id for o in self.wm.objects if o.status == "unseen"}
@@ -437,10 +476,13 @@ class EpisodeRunner:
         info = self.u.evaluate()
         out.success = bool(info["success"][0]) and out.failure is not EpisodeFailure.STEP_LIMIT
         out.num_misplaced = int(info["num_misplaced"][0])
+        if not out.success and out.goal_missed and not self.search.full_knowledge:
+            # before not_at_goal: the objects whose goals were never seen are why they are not home
+            extra = f"; seen now as obstacles: {sorted(self.strangers.seen)}" if self.strangers.seen else ""
+            moved = f"; moved off goals: {sorted(self.strangers.cleared)}" if self.strangers.cleared else ""
+            out.fail(EpisodeFailure.GOAL_MISSED, f"goal-state exploration missed {list(out.goal_missed)}{extra}{moved}")
         if not out.success and not out.error:
             out.fail(EpisodeFailure.NOT_AT_GOAL, f"{out.num_misplaced} objects not at their goal")
-        if not out.success and out.goal_missed and not self.search.full_knowledge:
-            out.fail(EpisodeFailure.GOAL_MISSED, f"goal-state exploration missed {list(out.goal_missed)}")
         out.perception_s += self.ctx.perception_s - p0 + self._fused_s
         out.wall_s = time.perf_counter() - t0
         # skills: everything that is neither perception nor planning (motion, joints, physics, rendering)

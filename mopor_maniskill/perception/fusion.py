@@ -80,6 +80,7 @@ class SceneMemory:
         self._views: Counter = Counter()
         self._view_sum: dict[tuple[str, str], np.ndarray] = {}  # point-weighted sum of viewpoints
         self._cache: dict[tuple[str, str], Box3D] = {}
+        self._rough: dict[tuple[str, str], Box3D] = {}
         self._rng = np.random.default_rng(config.seed + 7919)
         self.n_frames = 0
 
@@ -102,6 +103,7 @@ class SceneMemory:
                 if self._n_points[key] > 2 * self.config.max_points_per_instance:
                     self._thin(key)
                 self._cache.pop(key, None)
+                self._rough.pop(key, None)
 
     def _thin(self, key) -> None:
         pts = np.concatenate(self._points[key])
@@ -114,7 +116,7 @@ class SceneMemory:
         points would otherwise be fused with the new ones into one box spanning both places)."""
         key = (kind, instance_id)
         for store in (self._labels, self._room, self._boxes, self._points, self._n_points, self._cache,
-                      self._view_sum):
+                      self._view_sum, self._rough):
             store.pop(key, None)
         self._views.pop(key, None)
 
@@ -139,6 +141,24 @@ class SceneMemory:
 
     def _label(self, key) -> str:
         return min(self._labels[key].items(), key=lambda kv: (-kv[1], kv[0]))[0]
+
+    def rough_boxes(self, kind: str = "object") -> list[Box3D]:
+        """A box per instance of ``kind`` seen so far, cheaply: the simulator box in gt mode, else
+        the 2nd-98th percentile box of the pooled points (no outlier removal, no clustering),
+        for planning the next views while the views come in."""
+        out = []
+        for key in (k for k in self._views if k[0] == kind):
+            if key in self._boxes:
+                out.append(self._boxes[key])
+                continue
+            if key not in self._points:
+                continue
+            if key not in self._rough:
+                pts = np.concatenate(self._points[key])
+                lo, hi = np.percentile(pts, [2, 98], axis=0)
+                self._rough[key] = box_from_points(np.stack([lo, hi]))
+            out.append(self._rough[key])
+        return out
 
     def objects(self) -> tuple[ObjectEntry, ...]:
         """``O``: one entry per object instance seen."""

@@ -26,11 +26,12 @@ import math
 import numpy as np
 
 from mopor_maniskill.core.belief import BeliefConfig
+from mopor_maniskill.core.boxes import BoxArray
 from mopor_maniskill.perception import CameraFrame
 
 from .scene import _surface_T, is_enclosure_open
 
-__all__ = ["SurfaceCoverage", "surface_samples"]
+__all__ = ["SurfaceCoverage", "object_pixels", "surface_samples"]
 
 _LIFT_M = 0.01
 
@@ -45,6 +46,14 @@ def surface_samples(surface, spacing_m: float, max_points: int) -> np.ndarray:
     ys = surface.cy - surface.hy + (np.arange(ny) + 0.5) * d / ny
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
     return np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, surface.z + _LIFT_M)], axis=1)
+
+
+def object_pixels(g, uz, size) -> np.ndarray:
+    """Pixels an object of ``size`` (x, y, h) resting on spots seen at pixel scale ``g`` with ray
+    component ``u_z`` spans (its top and narrower side projected; see the module docstring)."""
+    x, y, h = (float(v) for v in size)
+    uz = np.abs(np.asarray(uz, dtype=float))
+    return np.asarray(g, dtype=float) * (x * y * uz + h * min(x, y) * np.sqrt(np.clip(1 - uz ** 2, 0.0, 1.0)))
 
 
 def _body_T(rec) -> np.ndarray:
@@ -77,6 +86,10 @@ class SurfaceCoverage:
                     T = _body_T(rec)
                     self._world[key] = pts @ T[:3, :3].T + T[:3, 3]
         self.n_views = 0
+        self.intrinsic: np.ndarray | None = None
+        """The camera intrinsics (3, 3) of the last view taken in."""
+        self.image_size: tuple[int, int] | None = None
+        """(height, width) of the last view taken in."""
 
     def _points(self, rec, s) -> np.ndarray | None:
         key = (rec.id, s.id)
@@ -91,6 +104,7 @@ class SurfaceCoverage:
         """Take in one view: raise each in-view point's best density."""
         self.n_views += 1
         K, E, depth = frame.intrinsic, frame.extrinsic, frame.depth_m
+        self.intrinsic, self.image_size = np.asarray(K, dtype=float), tuple(depth.shape[:2])
         R, t = E[:, :3], E[:, 3]
         cam = frame.camera_position
         h, w = depth.shape
@@ -133,17 +147,41 @@ class SurfaceCoverage:
     def covered_fraction(self, receptacle_id: str, size) -> float:
         """Area-weighted share of the receptacle's surfaces (those with the free height for an
         object of ``size`` (x, y, h); all when none has) seen at enough pixels for it."""
-        x, y, h = (float(v) for v in size)
+        h = float(size[2])
         rec = self.spec.receptacle(receptacle_id)
         surfs = [s for s in rec.surfaces if s.max_height >= h] or list(rec.surfaces)
-        top, side = x * y, h * min(x, y)
         num = den = 0.0
         for s in surfs:
             key = (rec.id, s.id)
             b, uz = self.best[key], self.uz[key]
             if not len(b):
                 continue
-            px = b * (top * uz + side * np.sqrt(np.clip(1 - uz ** 2, 0.0, 1.0)))
+            px = object_pixels(b, uz, size)
             num += self._area[key] * float(np.mean(px >= self.config.min_object_pixels))
             den += self._area[key]
         return num / den if den > 0 else 0.0
+
+    def uncovered_points(self, receptacle_id: str, surface_ids, size, min_pixels: float,
+                         exclude=()) -> np.ndarray:
+        """World points (K, 3) of the named surfaces of ``receptacle_id`` not yet seen at enough
+        pixels for an object of ``size`` (at least ``min_pixels``), leaving out the points under
+        the boxes of ``exclude`` (objects resting there hide the spot, and are seen themselves)
+        and the surfaces of closed enclosures (none of their points is returned)."""
+        rec = self.spec.receptacle(receptacle_id)
+        out = []
+        for s in rec.surfaces:
+            if s.id not in surface_ids:
+                continue
+            pts = self._points(rec, s)
+            if pts is None:
+                continue
+            key = (rec.id, s.id)
+            mask = object_pixels(self.best[key], self.uz[key], size) < min_pixels
+            if len(exclude):
+                aabb = BoxArray.from_boxes(list(exclude)).aabb()
+                lo, hi = aabb.center - aabb.half - 0.01, aabb.center + aabb.half + 0.01
+                under = np.all((pts[:, None, :2] >= lo[None, :, :2]) & (pts[:, None, :2] <= hi[None, :, :2]), axis=2) \
+                    & (pts[:, None, 2] >= lo[None, :, 2] - 0.05) & (pts[:, None, 2] <= hi[None, :, 2])
+                mask &= ~under.any(axis=1)
+            out.append(pts[mask])
+        return np.concatenate(out) if out else np.zeros((0, 3))

@@ -20,8 +20,17 @@ from mopor_maniskill.core.status import SkillStatus
 from mopor_maniskill.core.world_model import SkillResult
 
 from . import motion
-from .primitives import SkillContext, ViewTracker, close_receptacle, navigate, open_receptacle
+from .coverage import SurfaceCoverage
+from .primitives import (
+    SkillContext,
+    ViewTracker,
+    close_receptacle,
+    doors_drawn_in,
+    navigate,
+    open_receptacle,
+)
 from .scene import SWING_MARGIN_M, open_door_clearance, open_stand_distance, stand_candidates
+from .view_planning import CoverageConfig, CoveragePlanner
 
 __all__ = [
     "ExplorationReport",
@@ -127,14 +136,23 @@ def side_stands(rec, qpos) -> list[tuple[tuple[float, float], tuple[float, float
     return out
 
 
-def _optional_looks(ctx: SkillContext, stands, sought=(), max_snap_m: float = 0.2, stop=None) -> list[SkillResult]:
+def _optional_looks(ctx: SkillContext, stands, sought=(), max_snap_m: float = 0.2, stop=None,
+                    geodesics=None) -> list[SkillResult]:
     """Looks from ``(stand, face)`` pairs that are extras: an unreachable stand is skipped, and a
-    stand the base does not quite reach counts as a look from where it stopped."""
+    stand the base does not quite reach counts as a look from where it stopped. ``geodesics``:
+    plan on this map where it has a way to the stand (one with open doors drawn in), else on
+    the context's."""
     out = []
     for stand, face in stands:
-        app = ctx.geodesics.approach(stand, max_snap_m=max_snap_m)
-        if app.ok:
-            r = navigate(ctx, app.xy, face=face, sought=sought, stop=stop)
+        geo = None  # the first of geodesics and the context's map that reaches the stand
+        for g in [x for x in (geodesics, ctx.geodesics) if x is not None]:
+            app = g.approach(stand, max_snap_m=max_snap_m)
+            if app.ok and g.path(tuple(motion.base_pose(ctx.env)[:2]), app.xy).reachable:
+                geo = g
+                break
+        if geo is not None:
+            r = navigate(ctx, app.xy, face=face, sought=sought, stop=stop,
+                         geodesics=None if geo is ctx.geodesics else geo)
             out.append(r if r.success else replace(r, skill="look", success=True, reason="", status=SkillStatus.OK))
             if stopped(out):
                 break
@@ -142,8 +160,11 @@ def _optional_looks(ctx: SkillContext, stands, sought=(), max_snap_m: float = 0.
 
 
 def look_from_sides(ctx: SkillContext, rec, sought=(), stop=None) -> list[SkillResult]:
-    """With the doors of ``rec`` open: a look from each side of its front (see :data:`SIDE_LOOK_M`)."""
-    return _optional_looks(ctx, side_stands(rec, ctx.env.unwrapped.receptacle_qpos(rec.id)), sought, stop=stop)
+    """With the doors of ``rec`` open: a look from each side of its front (see :data:`SIDE_LOOK_M`),
+    driven round the open doors (a path through a door's swing wedged the base between the door
+    and the bed beside a wardrobe)."""
+    return _optional_looks(ctx, side_stands(rec, ctx.env.unwrapped.receptacle_qpos(rec.id)), sought, stop=stop,
+                           geodesics=doors_drawn_in(ctx, rec.id))
 
 
 def look_into(ctx: SkillContext, rec, group: tuple[str, ...], sought=(), sides: bool = True,
@@ -163,7 +184,11 @@ def look_into(ctx: SkillContext, rec, group: tuple[str, ...], sought=(), sides: 
         if stopped(out):
             return out
     if any(j.name in group and j.kind == "revolute" for j in rec.joints):
-        far = navigate(ctx, rec.id, distance_m=FAR_LOOK_M, sought=sought, stop=stop)
+        # round the open doors: a drive through their swing pushes a door, and where the doors
+        # and a bed leave no way out (a wardrobe's front) it wedged the base for the rest of the
+        # exploration
+        far = navigate(ctx, rec.id, distance_m=FAR_LOOK_M, sought=sought, stop=stop,
+                       geodesics=doors_drawn_in(ctx, rec.id))
         out.append(far if far.success else replace(far, skill="look", success=True, reason="", status=SkillStatus.OK))
         if sides and not stopped(out):
             out.extend(look_from_sides(ctx, rec, sought, stop=stop))
@@ -188,45 +213,86 @@ def top_corner_stands(rec) -> list[tuple[tuple[float, float], tuple[float, float
     return [(rec.pose.transform(lx, -d / 2 - m), (rec.pose.x, rec.pose.y)) for lx in (w / 2 + m, -w / 2 - m)]
 
 
+DEFAULT_COVERAGE = CoverageConfig()
+"""The completion looks :func:`explore` plans by default."""
+
+
+def _drawer_surface(rec, surface) -> bool:
+    return surface.joint is not None and any(j.name == surface.joint and j.kind == "prismatic" for j in rec.joints)
+
+
 def explore(ctx: SkillContext, spin_headings: int = 8, open_containers: bool = True,
-            close_view_m: float = 0.35) -> ExplorationReport:
-    """Explore the env's current scene (normally reset to the goal phase)."""
+            close_view_m: float = 0.35, coverage: CoverageConfig | None = DEFAULT_COVERAGE) -> ExplorationReport:
+    """Explore the env's current scene (normally reset to the goal phase). ``coverage``: a
+    receptacle's fixed looks end once its surfaces are covered (every spot seen at the pixels the
+    smallest probe needs), and after them (and inside each opened door group) completion looks
+    cover what they left unseen (:mod:`.view_planning`); None: every fixed look, nothing more."""
     t0 = time.perf_counter()
     views0 = ctx.n_views
     results: list[SkillResult] = []
     spec = ctx.spec
-    for room in spec.layout.rooms:
-        app = ctx.geodesics.approach(room.center)
-        if not app.ok:
-            results.append(SkillResult("navigate", False, f"room {room.id}: {app.reason}", status=SkillStatus.NAV_NO_PATH))
-            continue
-        results.append(navigate(ctx, app.xy))
-        t = ViewTracker(ctx)
-        yaw0 = motion.base_pose(ctx.env)[2]
-        for k in range(spin_headings):
-            motion.turn_to(ctx.env, yaw0 + 2 * math.pi * k / spin_headings, on_step=t.on_step,
-                           kinematic=ctx.kinematic)
-            t.view()
-        results.append(t.result("look", True))
-    todo = list(spec.receptacles)
-    while todo:
-        p = motion.base_pose(ctx.env)
-        rec = min(todo, key=lambda r: math.hypot(r.pose.x - p[0], r.pose.y - p[1]))
-        todo.remove(rec)
-        if not rec.articulated:
-            # a far and a near view: the near one looks over basin walls and into shelves
-            results.extend(look_at_receptacle(ctx, rec, (0.6, close_view_m)))
-            continue
-        nav = navigate(ctx, rec.id, distance_m=open_stand_distance(rec))
-        results.append(nav)
-        if not (nav.success and open_containers):
-            continue
-        for group in joint_groups(rec):
-            results.append(open_receptacle(ctx, rec.id, joint=group))
-            results.extend(look_into(ctx, rec, group))
-            results.append(navigate(ctx, rec.id, distance_m=open_stand_distance(rec)))
-            results.append(close_receptacle(ctx, rec.id, joint=group))
-        results.extend(_optional_looks(ctx, top_corner_stands(rec), max_snap_m=0.3))
+    kept_coverage = ctx.coverage
+    planner = None
+    if coverage is not None:
+        ctx.coverage = SurfaceCoverage(ctx.env)
+        planner = CoveragePlanner(ctx, ctx.coverage, coverage)
+
+    def boxes():
+        return ctx.perceivers[0].memory.rough_boxes() if ctx.perceivers else []
+
+    def complete(rec, surface_ids, geodesics=None):
+        if planner is not None and surface_ids:
+            results.extend(planner.looks(rec, surface_ids, boxes(), geodesics))
+
+    def seen_all(rec, surface_ids):
+        """The stop condition of a receptacle's fixed looks: all of its surfaces covered."""
+        if planner is None or not surface_ids:
+            return None
+        return lambda: planner.covered(rec, surface_ids, boxes())
+
+    try:
+        for room in spec.layout.rooms:
+            app = ctx.geodesics.approach(room.center)
+            if not app.ok:
+                results.append(SkillResult("navigate", False, f"room {room.id}: {app.reason}",
+                                           status=SkillStatus.NAV_NO_PATH))
+                continue
+            results.append(navigate(ctx, app.xy))
+            t = ViewTracker(ctx)
+            yaw0 = motion.base_pose(ctx.env)[2]
+            for k in range(spin_headings):
+                motion.turn_to(ctx.env, yaw0 + 2 * math.pi * k / spin_headings, on_step=t.on_step,
+                               kinematic=ctx.kinematic)
+                t.view()
+            results.append(t.result("look", True))
+        todo = list(spec.receptacles)
+        while todo:
+            p = motion.base_pose(ctx.env)
+            rec = min(todo, key=lambda r: math.hypot(r.pose.x - p[0], r.pose.y - p[1]))
+            todo.remove(rec)
+            open_tops = [s.id for s in rec.surfaces if not s.enclosed]
+            if not rec.articulated:
+                # a far and a near view: the near one looks over basin walls and into shelves
+                results.extend(look_at_receptacle(ctx, rec, (0.6, close_view_m), stop=seen_all(rec, open_tops)))
+                complete(rec, open_tops)
+                continue
+            nav = navigate(ctx, rec.id, distance_m=open_stand_distance(rec))
+            results.append(nav)
+            if not (nav.success and open_containers):
+                continue
+            inside = [s.id for s in rec.surfaces if s.enclosed and not _drawer_surface(rec, s)]
+            for group in joint_groups(rec):
+                results.append(open_receptacle(ctx, rec.id, joint=group))
+                shown = [s.id for s in rec.surfaces if s.enclosed and (s.joint in group or not _drawer_surface(rec, s))]
+                results.extend(look_into(ctx, rec, group, stop=seen_all(rec, shown)))
+                if any(j.name in group and j.kind == "revolute" for j in rec.joints):
+                    complete(rec, inside, doors_drawn_in(ctx, rec.id))
+                results.append(navigate(ctx, rec.id, distance_m=open_stand_distance(rec)))
+                results.append(close_receptacle(ctx, rec.id, joint=group))
+            results.extend(_optional_looks(ctx, top_corner_stands(rec), max_snap_m=0.3, stop=seen_all(rec, open_tops)))
+            complete(rec, open_tops)
+    finally:
+        ctx.coverage = kept_coverage
     return ExplorationReport(tuple(results), float(sum(r.traversal_m for r in results)),
                              int(sum(r.sim_steps for r in results)), ctx.n_views - views0,
                              time.perf_counter() - t0)

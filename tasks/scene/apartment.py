@@ -211,6 +211,10 @@ class ApartmentSceneBuilder:
             b.add_visual_from_file(visual)
         elif cat.shape == "sphere":
             b.add_sphere_visual(radius=min(sx, sy, sz) / 2, material=mat)
+        elif cat.shape == "cylinder" and sx > 1.5 * max(sy, sz):
+            # a lying cylinder (a marker, a flashlight) runs along x, as SAPIEN's do; drawn upright
+            # it was a 2 cm puck inside a 13 cm collision box and the exploration missed it
+            b.add_cylinder_visual(radius=min(sy, sz) / 2, half_length=sx / 2, material=mat)
         elif cat.shape == "cylinder":
             # SAPIEN cylinders run along x: rotate them upright
             b.add_cylinder_visual(pose=sapien.Pose(q=[math.sqrt(0.5), 0, math.sqrt(0.5), 0]),

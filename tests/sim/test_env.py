@@ -279,3 +279,27 @@ def test_agent_contacts_name_the_receptacle_the_base_presses_against(env, spec):
     touching = env.unwrapped.agent_contacts()
     assert rec.id in touching, touching
     assert not any(t.startswith("floor") for t in touching)
+
+
+def test_a_lying_cylinder_is_drawn_as_long_as_its_collision_box():
+    # a marker (13 x 2 x 2 cm, a cylinder lying along x) was drawn upright: a 2 cm puck inside a
+    # 13 cm collision box, 2-3 pixels from a desk's front, and the goal-state exploration missed it
+    from mopor_maniskill.benchmark.generator import generate_episode
+
+    spec = generate_episode("multi-20-po", 900, 0)
+    marker = spec.object("marker_0")
+    assert marker.size[0] > 5 * marker.size[1] and abs(math.sin(marker.goal.yaw)) < 1e-6
+    e = gym.make(ENV_ID, episode=spec.to_dict(), obs_mode="rgb+depth+segmentation",
+                 camera_width=128, camera_height=128)
+    try:
+        e.reset(options={"phase": "goal"})
+        x, y, _z = marker.goal.position
+        fy = y - 1.0  # 1 m in front of it (along -y), looking along +y, across its length
+        e.unwrapped.agent.robot.set_qpos(torch.tensor([[x, fy, math.pi / 2]], dtype=torch.float32))
+        obs, *_ = e.step(np.zeros(3, dtype=np.float32))
+        mask = _cam(obs)["segmentation"][0, ..., 0].cpu().numpy() == _seg_id(e, marker.id)
+        rows, cols = np.nonzero(mask)
+        assert mask.sum() >= 8
+        assert cols.max() - cols.min() + 1 >= 2 * (rows.max() - rows.min() + 1)
+    finally:
+        e.close()
