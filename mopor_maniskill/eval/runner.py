@@ -362,6 +362,7 @@ class EpisodeRunner:
         run = SkillRun(self.ctx)
         reason, left_open, failures = "", "", ()
         goal_fn = yaw = None
+        felt: list[ObjectEntry] = []
         was = self.wm.object(oid).current
         where = self._place_target(oid) if target == "goal" else self._buffer_target(oid, res)
         if where is None:
@@ -372,6 +373,7 @@ class EpisodeRunner:
                 left_open = carry(run, oid, dst, goal_fn, yaw)
             except CarryFailed as exc:
                 reason, failures = str(exc), (exc.result.status,)
+                felt = self._occupant_seen(oid, exc.result, goal_fn)
         stashed = None  # where a failed carry put the object down, when on a free surface
         if reason and self.u.held_object == oid:
             stashed = stash(run, oid, self.wm.object(oid).goal.centroid[:2])
@@ -382,10 +384,10 @@ class EpisodeRunner:
             self.abandoned.difference_update(
                 self.carries.cleared(self.abandoned, lambda a: self.wm.object(a).goal.centroid, was.centroid))
         if stashed is not None:
-            found, lost = self._after_move(oid, ok=True, placed_at=stashed, at_goal=False, placed_yaw=0.0)
+            found, lost = self._after_move(oid, ok=True, placed_at=stashed, at_goal=False, placed_yaw=0.0, felt=felt)
         else:
             found, lost = self._after_move(oid, ok=not reason, placed_at=None if reason else np.asarray(goal_fn(), float),
-                                           at_goal=target == "goal", placed_yaw=yaw if not reason else 0.0)
+                                           at_goal=target == "goal", placed_yaw=yaw if not reason else 0.0, felt=felt)
         note = reason or (f"placed; left open ({left_open})" if left_open else "")
         return StepRecord(index, "pick-place" if target == "goal" else "buffer", oid, target, not reason, note,
                           travelled, found, failures=failures, lost=lost)
@@ -417,11 +419,33 @@ class EpisodeRunner:
         return StepRecord(index, "buffer", sid, "buffer", not reason, note,
                           float(sum(r.traversal_m for r in run.results)), found, failures=failures, lost=lost)
 
+    def _occupant_seen(self, oid: str, result, target_fn) -> list[ObjectEntry]:
+        """A place that failed on an occupied target names the occupant: an observation of it
+        there (Algorithm 1, lines 18-19), kept where the views did not perceive it (a thin, dark
+        object): at the target, with its goal-state size (a stranger: the carried object's)."""
+        occ = result.detail.get("occupant")
+        if result.status is not SkillStatus.TARGET_OCCUPIED or not occ or target_fn is None:
+            return []
+        size = tuple(self.wm.object(oid).goal.box.size)
+        known = {o.object_id for o in self.wm.objects}
+        if occ in known:
+            size_occ = tuple(self.wm.object(occ).goal.box.size)
+            label = self.wm.object(occ).label
+        else:
+            size_occ, label = size, "unknown"
+        xyz = np.asarray(target_fn(), float)
+        xyz[2] += (size_occ[2] - size[2]) / 2  # resting on the same surface
+        c = tuple(float(v) for v in xyz)
+        return [ObjectEntry(occ, label, c, Box3D(c, size_occ))]
+
     def _after_move(self, oid: str | None, ok: bool, placed_at=None, before: set[str] | None = None,
-                    at_goal: bool = False, placed_yaw: float = 0.0) -> tuple[tuple[str, ...], tuple[str, ...]]:
+                    at_goal: bool = False, placed_yaw: float = 0.0,
+                    felt=()) -> tuple[tuple[str, ...], tuple[str, ...]]:
         """Update the world model after a skill: the moved object where it was put, at the
         heading it was put down with (done when put at its goal: the place skill checks it
-        settled within 5 cm of the target), then every view's discoveries. Returns (found: objects
+        settled within 5 cm of the target), then every view's discoveries and the entries of
+        ``felt`` (observations not from the views: see :meth:`_occupant_seen`) of objects the
+        views did not show. Returns (found: objects
         unseen at the start of the episode and in ``before`` (default: unseen now) that are seen
         now, lost: objects not in ``before`` that are unseen now)."""
         u = self.u
@@ -446,6 +470,8 @@ class EpisodeRunner:
                 wm = wm.with_object(oid, current=None, status="unseen")
         known = {x.object_id for x in wm.objects}
         seen = self._fused(mem.objects)
+        shown = {e.object_id for e in seen}
+        seen = tuple(seen) + tuple(e for e in felt if e.object_id not in shown)
         self.strangers.note(seen, known)
         others = [e for e in seen if e.object_id in known and (e.object_id != oid or not ok)]
         self.wm = not_done_while_missed(wm.with_observations(others, self.pose()), self.carries.missed_goal)
