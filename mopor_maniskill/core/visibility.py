@@ -30,8 +30,8 @@ from .object_catalog import object_category
 from .receptacle_catalog import receptacle_category
 from .walls import wall_segments
 
-__all__ = ["OPEN_LOOK_DISTANCES_M", "ObjectVisibility", "VisibilityConfig", "object_visibility", "open_view_pixels",
-           "points_in_view", "scene_boxes"]
+__all__ = ["OPEN_LOOK_DISTANCES_M", "ObjectVisibility", "VisibilityConfig", "object_box", "object_sample_points",
+           "object_visibility", "open_view_pixels", "points_in_view", "scene_boxes"]
 
 Label = Literal["visible", "hidden", "ambiguous"]
 
@@ -285,3 +285,14 @@ def points_in_view(points, pose: Pose2D, occluders: np.ndarray, cfg: VisibilityC
         near = np.all(boxes[:, :3] <= hi, axis=1) & np.all(boxes[:, 3:] >= lo, axis=1)
         seen[idx[~_rays_blocked(cam_pos, pts[idx], boxes[near])]] = True
     return seen, pts - cam_pos
+
+
+def object_sample_points(o: ObjectSpec, placement: Placement) -> np.ndarray:
+    """Points on the rendered shape of ``o`` at ``placement`` (no bottom), as the 'visible' side
+    of :func:`object_visibility` samples it."""
+    return _sample_shape(o, placement)
+
+
+def object_box(o: ObjectSpec, placement: Placement) -> np.ndarray:
+    """(6,) AABB of the rendered shape of ``o`` at ``placement``."""
+    return _object_boxes(o, placement, inner=False)

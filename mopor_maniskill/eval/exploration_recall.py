@@ -83,6 +83,11 @@ class ObjectRecall:
     """Views in which it covered at least the detection threshold of pixels (ground truth)."""
     max_pixels: int
     """The most pixels it covered in any one view (ground truth)."""
+    observable: bool
+    """Whether some stand the exploration could reach shows it (ray cast over the furniture and
+    every other object at its goal; at least a quarter of its surface samples and 4 estimated
+    pixels): False for an object hidden behind others from everywhere. Computed for missed
+    objects; True for found ones."""
 
 
 @dataclass(frozen=True)
@@ -110,10 +115,50 @@ class EpisodeRecall:
         return self.n_found == self.n_objects
 
 
+def observable_from_stands(spec: EpisodeSpec, object_id: str, geodesics, width: int = 128) -> bool:
+    """Whether a reachable stand round the object's goal receptacle (the completion looks'
+    candidate stands, :func:`mopor_maniskill.skills.view_planning.candidate_stands`) shows it in
+    the goal state: its receptacle open, the furniture and every other object occluding."""
+    import math
+
+    from mopor_maniskill.core.agent_model import CAMERA_FOV_RAD
+    from mopor_maniskill.core.episode import Pose2D
+    from mopor_maniskill.core.visibility import (
+        VisibilityConfig,
+        object_box,
+        object_sample_points,
+        points_in_view,
+        scene_boxes,
+    )
+    from mopor_maniskill.skills.view_planning import CoverageConfig, candidate_stands
+
+    o = spec.object(object_id)
+    rec = spec.receptacle(o.goal.receptacle_id)
+    pts = object_sample_points(o, o.goal)
+    occ = np.concatenate([scene_boxes(spec, opened=rec.id if rec.articulated else None),
+                          np.array([object_box(x, x.goal) for x in spec.objects if x.id != object_id]).reshape(-1, 6)])
+    cfg = VisibilityConfig(width=width, height=width)
+    f = (width / 2) / math.tan(CAMERA_FOV_RAD / 2)
+    extent = float(np.sqrt(o.size[0] * o.size[2] + o.size[1] * o.size[2]) / 1.4)
+    for stand in candidate_stands(rec, CoverageConfig(), front_only=rec.articulated):
+        app = geodesics.approach(stand, max_snap_m=0.15)
+        if not app.ok:
+            continue
+        pose = Pose2D(app.xy[0], app.xy[1], math.atan2(o.goal.position[1] - app.xy[1], o.goal.position[0] - app.xy[0]))
+        seen, rays = points_in_view(pts, pose, occ, cfg)
+        frac = float(seen.mean())
+        dist = float(np.linalg.norm(rays.mean(axis=0)))
+        if frac >= cfg.min_fraction and frac * (f * extent / max(dist, 1e-3)) ** 2 >= cfg.min_pixels:
+            return True
+    return False
+
+
 def objects_of(spec: EpisodeSpec, seed: int, index: int, found: Iterable[str], views: dict[str, int],
-               max_pixels: dict[str, int]) -> list[ObjectRecall]:
-    """The :class:`ObjectRecall` rows of one explored episode."""
+               max_pixels: dict[str, int], observable: dict[str, bool] | None = None) -> list[ObjectRecall]:
+    """The :class:`ObjectRecall` rows of one explored episode (``observable``: per missed object,
+    see :func:`observable_from_stands`; True where absent)."""
     found = set(found)
+    observable = observable or {}
     rows = []
     for o in spec.objects:
         rec = spec.receptacle(o.goal.receptacle_id)
@@ -121,7 +166,7 @@ def objects_of(spec: EpisodeSpec, seed: int, index: int, found: Iterable[str], v
         rows.append(ObjectRecall(spec.split, seed, index, spec.episode_id, o.id, o.category,
                                  round(float(np.median(o.size)), 4), size_bucket(o.size), location_class(rec, surface),
                                  rec.category, o.id in found, int(views.get(o.id, 0)),
-                                 int(max_pixels.get(o.id, 0))))
+                                 int(max_pixels.get(o.id, 0)), bool(observable.get(o.id, True))))
     return rows
 
 
@@ -157,7 +202,9 @@ def explore_episode(env, spec: EpisodeSpec, method: str, seed: int, index: int, 
     rep = runner.explore_goal()
     seconds = time.perf_counter() - t0
     found = {o.object_id for o in runner.goal_objects}
-    objs = objects_of(spec, seed, index, found, views, max_px)
+    hidden = {o.id: observable_from_stands(spec, o.id, runner.ctx.geodesics, runner.config.camera)
+              for o in spec.objects if o.id not in found}
+    objs = objects_of(spec, seed, index, found, views, max_px, hidden)
     missed = " ".join(r.object_id for r in objs if not r.found)
     looks = [r for r in rep.results if r.skill == COVERAGE_LOOK]
     ep = EpisodeRecall(spec.split, seed, index, spec.episode_id, len(objs), sum(r.found for r in objs),
@@ -199,6 +246,9 @@ def recall_table(objects: Sequence[ObjectRecall], episodes: Sequence[EpisodeReca
         return f"{k}/{n} = {k / n:.4f}" if n else "-"
 
     lines.append(f"objects found: {rate(objects)}")
+    n_missed = sum(not o.found for o in objects)
+    n_hidden = sum(not o.found and not o.observable for o in objects)
+    lines.append(f"missed: {n_missed}, of which hidden from every reachable stand: {n_hidden}")
     lines.append(f"episodes complete: {sum(e.complete for e in episodes)}/{len(episodes)}")
     for key, values in (("size_bucket", [b for b, _ in SIZE_BUCKETS]), ("location", LOCATION_CLASSES),
                         ("split", sorted({o.split for o in objects}))):
@@ -216,8 +266,8 @@ def recall_table(objects: Sequence[ObjectRecall], episodes: Sequence[EpisodeReca
                      f"  (n={len(es)})")
     missed = [o for o in objects if not o.found]
     if missed:
-        lines.append("missed objects (split index id category size location receptacle views max_px):")
+        lines.append("missed objects (split index id category size location receptacle views max_px observable):")
         for o in missed:
             lines.append(f"  {o.split} {o.index} {o.object_id} {o.category} {o.size_m:.3f} {o.location} "
-                         f"{o.receptacle} {o.views} {o.max_pixels}")
+                         f"{o.receptacle} {o.views} {o.max_pixels} {o.observable}")
     return "\n".join(lines)

@@ -91,9 +91,11 @@ class SurfaceCoverage:
         self.image_size: tuple[int, int] | None = None
         """(height, width) of the last view taken in."""
 
-    def _points(self, rec, s) -> np.ndarray | None:
+    def _points(self, rec, s, closed_too: bool = False) -> np.ndarray | None:
+        """World sample points of surface ``s`` of ``rec`` where they stand now; None for a
+        closed enclosure unless ``closed_too``."""
         key = (rec.id, s.id)
-        if s.enclosed and not is_enclosure_open(self.env, rec.id, s.id):
+        if not closed_too and s.enclosed and not is_enclosure_open(self.env, rec.id, s.id):
             return None
         if key in self._world:
             return self._world[key]
@@ -165,16 +167,16 @@ class SurfaceCoverage:
                          exclude=()) -> np.ndarray:
         """World points (K, 3) of the named surfaces of ``receptacle_id`` not yet seen at enough
         pixels for an object of ``size`` (at least ``min_pixels``), leaving out the points under
-        the boxes of ``exclude`` (objects resting there hide the spot, and are seen themselves)
-        and the surfaces of closed enclosures (none of their points is returned)."""
+        the boxes of ``exclude`` (objects resting there hide the spot, and are seen themselves).
+        An enclosure's points count by what the views showed while it was open: a fridge whose
+        door swung back short of open is not covered (before, its closed shelves were left out and
+        a look into it stopped at once)."""
         rec = self.spec.receptacle(receptacle_id)
         out = []
         for s in rec.surfaces:
             if s.id not in surface_ids:
                 continue
-            pts = self._points(rec, s)
-            if pts is None:
-                continue
+            pts = self._points(rec, s, closed_too=True)
             key = (rec.id, s.id)
             mask = object_pixels(self.best[key], self.uz[key], size) < min_pixels
             if len(exclude):

@@ -283,7 +283,7 @@ def explore(ctx: SkillContext, spin_headings: int = 8, open_containers: bool = T
             inside = [s.id for s in rec.surfaces if s.enclosed and not _drawer_surface(rec, s)]
             for group in joint_groups(rec):
                 results.append(open_receptacle(ctx, rec.id, joint=group))
-                shown = [s.id for s in rec.surfaces if s.enclosed and (s.joint in group or not _drawer_surface(rec, s))]
+                shown = [s.id for s in rec.surfaces if s.enclosed and s.joint in group]
                 results.extend(look_into(ctx, rec, group, stop=seen_all(rec, shown)))
                 if any(j.name in group and j.kind == "revolute" for j in rec.joints):
                     complete(rec, inside, doors_drawn_in(ctx, rec.id))

@@ -41,8 +41,9 @@ def test_rows_round_trip_and_the_table_names_what_was_missed(tmp_path):
     spec = default_episode(0)
     first = spec.objects[0].id
     found = [o.id for o in spec.objects[1:]]
-    rows = objects_of(spec, 7, 3, found, {first: 0}, {first: 0})
+    rows = objects_of(spec, 7, 3, found, {first: 0}, {first: 0}, {first: False})
     assert [r.found for r in rows] == [False] + [True] * (len(rows) - 1)
+    assert [r.observable for r in rows] == [False] + [True] * (len(rows) - 1)
     ep = EpisodeRecall(spec.split, 7, 3, spec.episode_id, len(rows), len(found), 100.0, 300, 10.0, 2, 3.5, first)
     write_rows(tmp_path / "objects.csv", rows)
     write_rows(tmp_path / "episodes.csv", [ep])
@@ -53,4 +54,23 @@ def test_rows_round_trip_and_the_table_names_what_was_missed(tmp_path):
     table = recall_table(back, eps)
     assert f"objects found: {len(found)}/{len(rows)}" in table
     assert "episodes complete: 0/1" in table
+    assert "missed: 1, of which hidden from every reachable stand: 1" in table
     assert first in table.split("missed objects")[1]
+
+
+def test_an_object_on_an_open_top_is_observable_unless_no_stand_is_reachable():
+    from mopor_maniskill.core.navgrid import M2D
+    from mopor_maniskill.eval.exploration_recall import observable_from_stands
+
+    spec = default_episode(0)
+    geo = M2D.from_episode(spec).geodesics
+    on_top = next(o for o in spec.objects
+                  if not spec.receptacle(o.goal.receptacle_id).surface(o.goal.surface_id).enclosed)
+    assert observable_from_stands(spec, on_top.id, geo)
+
+    class Nowhere:  # a map where no stand is reachable
+        def approach(self, xy, max_snap_m=None):
+            from types import SimpleNamespace
+            return SimpleNamespace(ok=False, xy=xy)
+
+    assert not observable_from_stands(spec, on_top.id, Nowhere())
