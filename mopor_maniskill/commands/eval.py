@@ -59,7 +59,7 @@ class EvalArgs:
     """Ray cluster address (e.g. 'auto'); default: a local Ray runtime with --workers CPUs."""
     resume: bool = False
     """Continue a run in --out: skip every (episode, method) already in episodes.csv. The
-    settings that change a row's numbers (--seed, --camera, --navigation, --miss-rate, --confusion-rate)
+    settings that change a row's numbers (--seed, --camera, --navigation, --maps, --miss-rate, --confusion-rate)
     must be the run's own; methods, splits and episodes may be added."""
     shard: str = "0/1"
     """Run part i of n of the task list ('i/n', 0-based); merge parts with `mopor eval merge`."""
@@ -69,6 +69,9 @@ class EvalArgs:
     """Egocentric camera width and height (pixels)."""
     navigation: str = EvalConfig.navigation
     """How the skills move the base: 'physical' or 'kinematic' (docs/design.md, "Simulation cost")."""
+    maps: str = EvalConfig.maps
+    """Where the agent's maps come from: 'privileged' (the episode spec) or 'perceived' (its own
+    depth and perceived receptacle boxes; docs/design.md, "Agent side and skills")."""
     miss_rate: float = 0.0
     """rgbd perception: per-frame detection miss rate."""
     confusion_rate: float = 0.0
@@ -98,7 +101,7 @@ def _eval(argv: list[str]) -> int:
         print(f"mopor eval: --shard: {exc}", file=sys.stderr)
         return 2
     cfg = EvalConfig(camera=args.camera, miss_rate=args.miss_rate, confusion_rate=args.confusion_rate,
-                     navigation=args.navigation,
+                     navigation=args.navigation, maps=args.maps,
                      video_dir=str(args.out / "videos") if args.video else "")
     run = EvalRun(tuple(args.methods), tuple(args.split), args.episodes, args.seed, args.out, cfg,
                   workers=args.workers, backend=args.backend, address=args.address, resume=args.resume,

@@ -43,6 +43,11 @@ class EvalConfig:
     """How the skills move the base: 'physical' (under physics every control step) or
     'kinematic' (along the planned path without physics wherever nothing movable is near;
     see docs/design.md, "Simulation cost")."""
+    maps: str = "privileged"
+    """Where the agent's maps come from (docs/design.md, "Agent side and skills"): 'privileged'
+    (``M^2D``, the receptacles' surfaces and the objects' supports from the episode spec and the
+    simulator, as every run before the choice) or 'perceived' (``M^2D`` from the exploration's
+    depth, surfaces fitted to the perceived receptacle boxes, supports from the perceived boxes)."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -50,9 +55,12 @@ class EvalConfig:
 
 def config_hash(config: EvalConfig) -> str:
     """Short stable hash of the settings that change results (not where videos go; physical
-    navigation hashes as before the setting existed, so earlier runs still resume)."""
+    navigation and privileged maps hash as before the settings existed, so earlier runs still
+    resume)."""
     d = config.to_dict()
     d.pop("video_dir", None)
     if d.get("navigation") == "physical":  # the mode every run had before there was a choice
         d.pop("navigation")
+    if d.get("maps") == "privileged":  # the same for the maps
+        d.pop("maps")
     return hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:10]

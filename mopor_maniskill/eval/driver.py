@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mopor_maniskill.benchmark.splits import get_split
+from mopor_maniskill.core.agent_episode import MAPS
 from mopor_maniskill.core.status import EpisodeFailure, failure_codes
 from mopor_maniskill.skills.motion import NAVIGATION_MODES
 
@@ -52,7 +53,7 @@ INTERNAL_FAILURES: frozenset[str] = frozenset(
 a dead worker), as opposed to a method's outcome (step limit, gave up, ...)."""
 
 _FLAGS = {"camera": "--camera", "miss_rate": "--miss-rate", "confusion_rate": "--confusion-rate",
-          "navigation": "--navigation"}
+          "navigation": "--navigation", "maps": "--maps"}
 """EvalConfig fields set by a ``mopor eval`` flag (named so in messages; others by field name)."""
 
 
@@ -139,6 +140,8 @@ def _check_numbers(run: EvalRun) -> None:
         raise EvalRunError(f"--camera must be >= 1 (pixels), got {cfg.camera}")
     if cfg.navigation not in NAVIGATION_MODES:
         raise EvalRunError(f"--navigation must be one of {', '.join(NAVIGATION_MODES)}, got {cfg.navigation!r}")
+    if cfg.maps not in MAPS:
+        raise EvalRunError(f"--maps must be one of {', '.join(MAPS)}, got {cfg.maps!r}")
     for name in ("miss_rate", "confusion_rate"):
         v = getattr(cfg, name)
         if not 0.0 <= v <= 1.0:

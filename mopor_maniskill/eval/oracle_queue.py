@@ -75,10 +75,10 @@ def oracle_planner(episode, resolution: CollisionResolution | None) -> OracleQue
     its goal, clear of the buffers already promised, kept for the carry), so both members of a
     pair are weighed on equal terms; a ring point stands in when no spot is free.
     """
-    spec = episode.spec
+    spec = episode.ctx.spec  # the oracle knows everything (and plans on the skills' map)
     planned = episode.planned_buffers
     planned.update({r.object_id: r.resolved_goal for r in (resolution or ()) if r.is_buffer})
-    stand_metric = StandPointMetric(spec, episode.grid.geodesics, episode.metric)
+    stand_metric = StandPointMetric(spec, episode.ctx.geodesics, episode.skill_metric)
     start = (spec.agent_start.x, spec.agent_start.y)
 
     def buffer_search(object_index: int, goal, occupied):

@@ -24,10 +24,15 @@ The loop stops when every known object is done or given up, at the step limit, o
 base no longer moves (:class:`~.ledgers.StallDetector`); the last two are failures, and the
 row's ``error`` names each failure by its :class:`~mopor_maniskill.core.status.EpisodeFailure`
 code. What the planner sees comes from perception only (``gt``: simulator poses of what the
-camera sees; ``rgbd``: boxes from depth). The skills localise the object they are told to pick
-themselves (the usual oracle-skill abstraction of task-planning research); place targets are the
-perceived goal centroids (drawer goals are kept relative to the drawer). TTL counts the
-rearrangement phase only. See docs/design.md, Evaluation.
+camera sees; ``rgbd``: boxes from depth). The agent side works from an
+:class:`~mopor_maniskill.core.agent_episode.AgentEpisode` (with ``EvalConfig.maps="perceived"``
+its maps are its own: ``M^2D`` from the exploration's depth, ``R``'s surfaces fitted to the
+perceived boxes, supports from perceived boxes); every read of the spec goes through
+:mod:`.privileged` (harness, oracle, controllers, privileged maps). The skills localise the
+object they are told to pick themselves (the usual oracle-skill abstraction of task-planning
+research); place targets are the perceived goal centroids, completed by the place controller
+(drawer goals are kept relative to the drawer). TTL counts the rearrangement phase only. See
+docs/design.md, Evaluation and "Agent side and skills".
 """
 
 from __future__ import annotations
@@ -40,10 +45,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from mopor_maniskill.core.agent_episode import AgentEpisode
 from mopor_maniskill.core.boxes import Box3D
 from mopor_maniskill.core.collision import CollisionResolution
-from mopor_maniskill.core.episode import EpisodeSpec
-from mopor_maniskill.core.navgrid import M2D, GeodesicDistance
+from mopor_maniskill.core.navgrid import GeodesicDistance, Geodesics
 from mopor_maniskill.core.planning import PickPlace, PlanningState, PlanningStateError, Search
 from mopor_maniskill.core.status import EpisodeFailure, SkillStatus
 from mopor_maniskill.core.world_model import (
@@ -52,14 +57,16 @@ from mopor_maniskill.core.world_model import (
     planning_state_from_world_model,
 )
 from mopor_maniskill.perception import PerceptionConfig
+from mopor_maniskill.perception.floor_map import FloorEvidence
+from mopor_maniskill.perception.receptacle_model import agent_episode_from_perception
 from mopor_maniskill.policies.planner.registry import make_planner
 from mopor_maniskill.skills.carry import CarryFailed, SkillRun, carry, find_buffer, stash
 from mopor_maniskill.skills.coverage import SurfaceCoverage
 from mopor_maniskill.skills.explore import explore
 from mopor_maniskill.skills.motion import base_pose
-from mopor_maniskill.skills.primitives import Perceiver, SkillContext, look, receptacle_contains
-from mopor_maniskill.skills.scene import object_box
+from mopor_maniskill.skills.primitives import Perceiver, SkillContext, look
 
+from . import privileged
 from .config import EvalConfig
 from .ledgers import CarryLedger, SearchLedger, StallDetector, not_done_while_missed
 from .methods import Method, get_method, load_object
@@ -71,11 +78,13 @@ from .video import FrameRecorder
 
 __all__ = ["EPISODE_PLANNERS", "EpisodeRunner", "where", "with_missed_goals"]
 
+with_missed_goals = privileged.with_missed_goals  # where it lived before .privileged
+
 _SHARED_PLANNERS: dict[str, object] = {}
 
 EPISODE_PLANNERS: dict[str, Callable[..., object]] = {"oracle": oracle_planner}
 """Planners built for each episode from the runner and the first collision resolution (the
-oracle plans from the episode spec); every other name is a registry planner, shared by the
+oracle plans from the episode spec, :mod:`.oracle_queue`); every other name is a registry planner, shared by the
 episodes of a process (stateless between episodes: the network is loaded once)."""
 
 
@@ -90,25 +99,33 @@ class EpisodeRunner:
     def __init__(self, env, method: Method | str, config: EvalConfig | None = None, *, seed: int = 0):
         self.env = env
         self.u = env.unwrapped
-        self.spec: EpisodeSpec = self.u.episode_spec
         self.method = get_method(method) if isinstance(method, str) else method
         self.config = config or EvalConfig()
         self.seed = int(seed)
-        self.grid = M2D.from_episode(self.spec)
-        self.metric = GeodesicDistance(self.grid)
+        self._perceived_maps = self.config.maps == "perceived"
+        truth = self.u.episode_spec  # read only through .privileged (docs/design.md, "Agent side and skills")
+        self._step_limit = privileged.step_limit(truth, self.config)
         noisy = self.method.perception == "rgbd"
         self.perception_config = PerceptionConfig(
             mode=self.method.perception, seed=self.seed,
             miss_rate=self.config.miss_rate if noisy else 0.0,
             confusion_rate=self.config.confusion_rate if noisy else 0.0)
-        self.goal_perceiver = Perceiver(self.perception_config, self.spec)
-        self.ctx = SkillContext(env, grid=self.grid, perceivers=[self.goal_perceiver], record_trajectory=True,
+        self.goal_perceiver = Perceiver(self.perception_config, truth,
+                                        floor=FloorEvidence() if self._perceived_maps else None)
+        # the skills (the robot's controllers) drive on the spec's map; the agent plans on its own
+        self.ctx = SkillContext(env, perceivers=[self.goal_perceiver], record_trajectory=True,
                                 navigation=self.config.navigation)
+        self.skill_metric = GeodesicDistance(self.ctx.grid)
+        """Metres between points as the skills drive them (the oracle plans with it)."""
+        self.agent: AgentEpisode | None = None
+        """The episode as the agent knows it, from :meth:`explore_goal` on."""
+        self.metric = self.skill_metric
+        """The agent's metric: geodesics on its ``M^2D`` (the skills' map with privileged maps)."""
         self.search = make_searcher(self.method.search)
         self.searches = SearchLedger()
         self.carries = CarryLedger(self.config.max_failed_carries)
         self.stall = StallDetector()
-        self.collisions = KnownCollisions(self.ctx, self.seed)
+        self.collisions: KnownCollisions | None = None
         self.abandoned: set[str] = set()
         self.planned_buffers: dict = {}  # buffers an episode planner promised (object id -> ResolvedGoal)
         self.outcome = EpisodeOutcome()
@@ -120,7 +137,12 @@ class EpisodeRunner:
 
     @property
     def step_limit(self) -> int:
-        return int(self.config.max_steps_factor * len(self.spec.objects) + 10)
+        return self._step_limit
+
+    @property
+    def geodesics(self) -> Geodesics:
+        """Geodesics on the agent's ``M^2D``."""
+        return self.ctx.geodesics if self.agent is None else self.agent.occupancy.geodesics
 
     def pose(self) -> tuple[float, float, float]:
         p = base_pose(self.env)
@@ -145,18 +167,31 @@ class EpisodeRunner:
         mem = self.goal_perceiver.memory
         self.goal_objects = self._fused(mem.objects)
         self.receptacles = self._fused(mem.receptacles)
-        seen = {o.object_id for o in self.goal_objects}
-        self.outcome.goal_missed = tuple(o.id for o in self.spec.objects if o.id not in seen)
+        truth = self.u.episode_spec
+        self.outcome.goal_missed = privileged.missed_goals(truth, self.goal_objects)
         if self.search.full_knowledge:  # every goal, also those the exploration missed
-            self.goal_objects = with_missed_goals(self.spec, self.goal_objects)
+            self.goal_objects = privileged.with_missed_goals(truth, self.goal_objects)
+        if self._perceived_maps:
+            ident = privileged.identity(truth)
+            self.agent = self._fused(lambda: agent_episode_from_perception(
+                *ident, self.goal_objects, self.receptacles, self.goal_perceiver.floor))
+            self.metric = GeodesicDistance(self.agent.occupancy)
+            support = self._perceived_support
+        else:
+            self.agent = privileged.agent_episode_from_spec(truth, self.ctx, self.goal_objects, self.receptacles)
+            support = privileged.sim_support(self.env)
+        self.collisions = KnownCollisions(self.agent, self.seed, support)
         return rep
+
+    def _perceived_support(self, oid: str, entry: ObjectEntry) -> tuple[str, str] | None:
+        return self.agent.support(entry.box)
 
     def observe_current(self) -> WorldModel:
         """Algorithm 1 line 2: the shuffled state from the agent's first view."""
         self.env.reset(options={"phase": "current"})
         self.ctx.last_obs = None
         self.ctx.trajectory.clear()
-        self.current_perceiver = Perceiver(self.perception_config, self.spec)
+        self.current_perceiver = Perceiver(self.perception_config, self.u.episode_spec)
         self.ctx.perceivers = [self.current_perceiver]
         if isinstance(self.env, FrameRecorder):  # film the rearrangement phase
             self.env.active = True
@@ -164,11 +199,9 @@ class EpisodeRunner:
             self.ctx.coverage = SurfaceCoverage(self.env, getattr(self.search, "belief_config", None))
         look(self.ctx)
         pose = self.pose()
-        wm = WorldModel.from_goal_state(pose, self.goal_objects, self.receptacles, occupancy=self.grid)
+        wm = WorldModel.from_goal_state(pose, self.goal_objects, self.receptacles, occupancy=self.agent.occupancy)
         if self.search.full_knowledge:  # every object's true box
-            entries = [ObjectEntry(o.object_id, wm.object(o.object_id).label, b.center, b)
-                       for o in self.goal_objects for b in [object_box(self.env, o.object_id)]]
-            self.wm = wm.with_observations(entries, pose)
+            self.wm = wm.with_observations(privileged.full_knowledge_entries(self.env, wm, self.goal_objects), pose)
         else:
             self.wm = wm
             self.observe()
@@ -310,23 +343,22 @@ class EpisodeRunner:
 
     def _inside(self, oid: str, rid: str) -> bool:
         o = self.wm.object(oid)
-        return o.current is not None and receptacle_contains(self.spec.receptacle(rid), o.current.centroid)
+        return o.current is not None and self.agent.contains(rid, o.current.centroid)
 
     def _place_target(self, oid: str) -> tuple[tuple[str, str], Callable[[], np.ndarray], float]:
-        """Where to put ``oid`` at its goal (destination, target function, yaw): the perceived
-        goal centroid, completed to the object's footprint where the goal views saw only part of
-        it, resting on its goal surface; a drawer goal rides with the drawer."""
-        o = self.spec.object(oid)
-        rec = self.spec.receptacle(o.goal.receptacle_id)
-        surf = rec.surface(o.goal.surface_id)
-        dst = (o.goal.receptacle_id, o.goal.surface_id)
-        if rec.articulated and surf.link != "body":
-            return dst, lambda: self.u.goal_positions_now()[oid], o.goal.yaw
-        cy, sy = abs(math.cos(o.goal.yaw)), abs(math.sin(o.goal.yaw))
-        extent = (cy * o.size[0] + sy * o.size[1], sy * o.size[0] + cy * o.size[1])
-        c = self.wm.object(oid).goal.completed_centroid(extent)
-        xyz = np.array([c[0], c[1], surf.z + o.size[2] / 2])
-        return dst, lambda: xyz, o.goal.yaw
+        """Where to put ``oid`` at its goal (destination, target function, yaw): the agent's
+        perceived goal, as the place controller completes it (:func:`.privileged.place_target`)."""
+        return privileged.place_target(self.ctx, oid, self.wm.object(oid).goal)
+
+    def _placed_box(self, oid: str, at, yaw: float) -> Box3D:
+        """The box the agent records for an object it just put down at ``at`` with heading ``yaw``:
+        with privileged maps the controller's (true size); with perceived maps its perceived goal
+        box moved there and turned by the heading's difference from the goal's."""
+        if not self._perceived_maps:
+            return privileged.placed_box(self.ctx, oid, at, yaw)
+        goal = self.wm.object(oid).goal.box
+        turn = float(yaw) - self._place_target(oid)[2]
+        return Box3D(tuple(float(v) for v in at), goal.size, goal.yaw + turn)
 
     def _buffer_target(self, oid: str, res: CollisionResolution | None):
         """(destination, target function, yaw) of ``oid``'s buffer, or None when there is none:
@@ -386,11 +418,7 @@ class EpisodeRunner:
         settled within 5 cm of the target), then every view's discoveries. Returns (found: objects
         unseen at the start of the episode and in ``before`` (default: unseen now) that are seen
         now, lost: objects not in ``before`` that are unseen now)."""
-        u = self.u
-        if u.held_object is not None:  # a failed carry: put it down where it is
-            p = u.object_positions()[u.held_object]
-            u.detach(tuple(float(v) for v in p), 0.0)
-            look(self.ctx)
+        privileged.drop_held(self.ctx)  # a failed carry: put it down where it is
         mem = self.current_perceiver.memory
         if before is None:
             before = {o.object_id for o in self.wm.objects if o.status == "unseen"}
@@ -400,7 +428,7 @@ class EpisodeRunner:
             if ok and placed_at is not None:
                 # the heading matters: an elongated object recorded across its true heading can
                 # seem to overlap a neighbour's goal and re-open a swap that was just resolved
-                box = Box3D(tuple(float(v) for v in placed_at), tuple(self.spec.object(oid).size), float(placed_yaw))
+                box = self._placed_box(oid, placed_at, placed_yaw)
                 entry = ObjectEntry(oid, wm.object(oid).label, box.center, box)
                 wm = wm.with_object(oid, current=entry, status="done" if at_goal else "visible")
             else:  # where it ended up is what the next views say
@@ -449,15 +477,6 @@ class EpisodeRunner:
 
     def _all_done(self) -> bool:
         return self.wm is not None and all(o.status == "done" for o in self.wm.objects)
-
-
-def with_missed_goals(spec: EpisodeSpec, goal_objects) -> tuple[ObjectEntry, ...]:
-    """``goal_objects`` and, at their spec goals, the objects of ``spec`` they lack (those the
-    goal-state exploration never perceived): what full knowledge of the goal state holds."""
-    seen = {o.object_id for o in goal_objects}
-    return tuple(goal_objects) + tuple(
-        ObjectEntry(o.id, o.category, o.goal.position, Box3D(o.goal.position, o.size, o.goal.yaw))
-        for o in spec.objects if o.id not in seen)
 
 
 def where(exc: BaseException) -> str:

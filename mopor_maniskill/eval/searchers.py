@@ -92,8 +92,11 @@ class SearchStrategy(Protocol):
     unseen object (an empty result gives the object
     up), :meth:`exploration_step` (a search step that comes before the planner's choice, or
     None), and :meth:`look` to execute a chosen search. ``episode`` is the
-    :class:`~mopor_maniskill.eval.runner.EpisodeRunner` (``spec``, ``wm``, ``receptacles``,
-    ``ctx``, ``metric``, ``searches``, ``seed``, ``pose()``, ``observe()``, ``outcome``).
+    :class:`~mopor_maniskill.eval.runner.EpisodeRunner` (``agent``: the episode as the agent
+    knows it, an :class:`~mopor_maniskill.core.agent_episode.AgentEpisode`; ``wm``,
+    ``receptacles``, ``ctx`` (the skills'), ``metric`` and ``geodesics`` (on the agent's map),
+    ``searches``, ``seed``, ``pose()``, ``observe()``, ``outcome``). A strategy is agent side: it
+    reads no spec (docs/design.md, "Agent side and skills").
     """
 
     full_knowledge: bool
@@ -127,10 +130,8 @@ def ranker_scores(ranker: Callable[[], object], episode, labels: Sequence[str]) 
     if not labels or not episode.receptacles:
         return out
     t = time.perf_counter()
-    # the world model names rooms by id ("kitchen_0"); UODM reads the room *type*
-    room_type = {room.id: room.type for room in episode.spec.layout.rooms}
-    cands = [ReceptacleCandidate(room_type.get(r.room, r.room), r.category, r.receptacle_id)
-             for r in episode.receptacles]
+    # perception names each receptacle's room by its type ("kitchen"), which UODM reads
+    cands = [ReceptacleCandidate(r.room, r.category, r.receptacle_id) for r in episode.receptacles]
     for label, ranked in zip(labels, ranker().rank_receptacles_batch(list(labels), cands)):
         out[label] = dict(ranked)
     episode.outcome.planning_s += time.perf_counter() - t
@@ -183,7 +184,7 @@ class ReceptacleSearch(ABC):
         """The belief of an object before any view of the current state: the scorer's prior."""
         return LocationBelief.from_scores(oid, self.scores.get(episode.wm.object(oid).label, {}),
                                           [r.receptacle_id for r in episode.receptacles],
-                                          episode.spec.object(oid).goal.receptacle_id, self.belief_config)
+                                          episode.agent.goal_receptacle(oid), self.belief_config)
 
     # -------------------------------------------------------------- belief (Algorithm 1, line 25)
     def covered(self, episode, oid: str, rid: str) -> float:
@@ -239,7 +240,7 @@ class ReceptacleSearch(ABC):
         ranked = self.rank(episode, oid, left)
         if not self.goal_last:
             return tuple(ranked)
-        goal = episode.spec.object(oid).goal.receptacle_id
+        goal = episode.agent.goal_receptacle(oid)
         return tuple(sorted(ranked, key=lambda t: t[0] == goal))
 
     def receptacle_positions(self, episode, positions):
@@ -252,7 +253,7 @@ class ReceptacleSearch(ABC):
         return False
 
     def look(self, episode, action: Search) -> SearchLook:
-        rec = episode.spec.receptacle(action.receptacle_id)
+        rid = action.receptacle_id
         sought = tuple(o.object_id for o in episode.wm.unseen)
 
         def found() -> bool:
@@ -266,8 +267,8 @@ class ReceptacleSearch(ABC):
             def stop() -> bool:
                 return action.object_id in memory.seen("object")
 
-        results, reached = search_receptacle(episode.ctx, rec, sought, found, stop=stop)
-        return SearchLook(results, rec.id, rec.id, reached)
+        results, reached = search_receptacle(episode.ctx, rid, sought, found, stop=stop)
+        return SearchLook(results, rid, rid, reached)
 
 
 class UODMSearch(ReceptacleSearch):
@@ -345,7 +346,7 @@ class UODMSearch(ReceptacleSearch):
         if key == self._cost_key:
             return self._cost
         cfg = self.belief_config
-        geo = episode.ctx.geodesics
+        geo = episode.geodesics
         agent = (pose[0], pose[1])
         recs = [r for r in episode.receptacles]
         rxy = np.array([[r.centroid[0], r.centroid[1]] for r in recs]).reshape(-1, 2)
@@ -444,14 +445,15 @@ class CoverageSearch:
 
 def coverage_viewpoints(episode) -> list[tuple[float, float]]:
     """Room centres, then a point in front of every receptacle (never opened), reachable only,
-    at least 0.75 m apart, in greedy-tour order from the agent."""
-    spec = episode.spec
-    pts = [r.center for r in spec.layout.rooms]
-    for rec in spec.receptacles:
+    at least 0.75 m apart, in greedy-tour order from the agent (all as the agent knows them:
+    ``episode.agent``'s room points and receptacle footprints, on its own map)."""
+    agent = episode.agent
+    pts = list(agent.room_centres.values())
+    for rec in agent.models:
         pts.append(stand_candidates(rec, None, 0.8)[0][0])
     out: list[tuple[float, float]] = []
     for p in pts:
-        app = episode.ctx.geodesics.approach(p, max_snap_m=0.6)
+        app = episode.geodesics.approach(p, max_snap_m=0.6)
         if app.ok and all(math.dist(app.xy, q) > 0.75 for q in out):
             out.append((float(app.xy[0]), float(app.xy[1])))
     if not out:

@@ -20,6 +20,7 @@ from mopor_maniskill.core.navgrid import M2D, Geodesics
 from mopor_maniskill.core.status import SkillStatus
 from mopor_maniskill.core.world_model import SkillResult
 from mopor_maniskill.perception import CameraFrame, PerceptionConfig, SceneMemory, detect
+from mopor_maniskill.perception.floor_map import FloorEvidence
 
 from . import motion
 from .motion import NAVIGATION_MODES
@@ -57,10 +58,13 @@ __all__ = [
 
 
 class Perceiver:
-    """One perception pipeline fed by the skills: a config and the memory it fills."""
+    """One perception pipeline fed by the skills: a config and the memory it fills; with
+    ``floor``, the depth of every view also goes into that map's evidence (the agent's ``M^2D``,
+    :mod:`mopor_maniskill.perception.floor_map`)."""
 
-    def __init__(self, config: PerceptionConfig, spec: EpisodeSpec):
+    def __init__(self, config: PerceptionConfig, spec: EpisodeSpec, floor: FloorEvidence | None = None):
         self.config = config
+        self.floor = floor
         arts = {r.id for r in spec.receptacles if r.articulated}
         rooms = {r.id: r.type for r in spec.layout.rooms}
         self.memory = SceneMemory(config, arts, rooms)
@@ -68,7 +72,7 @@ class Perceiver:
         self.rng = np.random.default_rng(config.seed)
 
     def reset_memory(self, spec: EpisodeSpec) -> None:
-        self.__init__(self.config, spec)
+        self.__init__(self.config, spec, None if self.floor is None else FloorEvidence(self.floor.config))
 
 
 class SkillContext:
@@ -128,6 +132,8 @@ class SkillContext:
             self.n_views += 1
             for p in self.perceivers:
                 p.memory.add(detect(frame, table, p.config, gt_boxes=boxes, labels=p.labels, rng=p.rng))
+                if p.floor is not None:
+                    p.floor.add(frame)
             seen = detect(frame, table, self.watch, gt_boxes=boxes)
             if self.coverage is not None:
                 self.coverage.add_view(frame)

@@ -24,7 +24,8 @@ __all__ = ["look_around", "search_receptacle"]
 
 def search_receptacle(ctx: SkillContext, rec, sought: Iterable[str], found: Callable[[], bool],
                       stop: Callable[[], bool] | None = None) -> tuple[list[SkillResult], bool]:
-    """Look for the ``sought`` objects at receptacle ``rec``; (skill results, reached).
+    """Look for the ``sought`` objects at receptacle ``rec`` (its id, or its spec); (skill
+    results, reached).
 
     ``found`` is asked after each look inside an articulated receptacle whether the object the
     search is for is now known (the caller folds the views into its world model there). Behind
@@ -34,6 +35,8 @@ def search_receptacle(ctx: SkillContext, rec, sought: Iterable[str], found: Call
     search ends there (the drive toward the receptacle too), except that a receptacle opened by
     the search is closed again.
     """
+    if isinstance(rec, str):  # the agent names it; the skill knows its geometry
+        rec = ctx.spec.receptacle(rec)
     sought = tuple(sought)
     results: list[SkillResult] = []
     if not rec.articulated:

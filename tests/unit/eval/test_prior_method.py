@@ -34,12 +34,10 @@ def test_the_paper_methods_search_as_table1_and_the_belief_search_is_its_own_met
 def test_the_prior_search_in_rank_order_ranks_by_the_prior_with_the_goal_last():
     recs = [("kitchen_0/kitchen_cabinet_0", "kitchen", "kitchen_cabinet"), ("closet_0/shelf_0", "closet", "shelf"),
             ("kitchen_0/fridge_0", "kitchen", "fridge"), ("bedroom_0/bed_0", "bedroom", "bed")]
-    goal = SimpleNamespace(goal=SimpleNamespace(receptacle_id="closet_0/shelf_0"))
+    # perception names each receptacle's room by its type, as UODM and the prior read it
     ep = SimpleNamespace(
-        receptacles=[SimpleNamespace(receptacle_id=i, room=i.split("/")[0], category=c) for i, _, c in recs],
-        searches=SearchLedger(), spec=SimpleNamespace(
-            object=lambda oid: goal, layout=SimpleNamespace(rooms=[SimpleNamespace(id=i.split("/")[0], type=t)
-                                                                   for i, t, _ in recs])),
+        receptacles=[SimpleNamespace(receptacle_id=i, room=t, category=c) for i, t, c in recs],
+        searches=SearchLedger(), agent=SimpleNamespace(goal_receptacle=lambda oid: "closet_0/shelf_0"),
         wm=SimpleNamespace(object=lambda oid: SimpleNamespace(label="mug")),
         outcome=SimpleNamespace(unseen_start=("mug_0",), planning_s=0.0), seed=0)
     s = PriorSearch(order="rank", algorithm1=False)  # the scorer's ranking itself (ours-prior: the index rule on it)

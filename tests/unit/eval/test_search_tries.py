@@ -47,10 +47,9 @@ RECS = ("living_room_0/tv_stand_0", "kitchen_0/counter_0", "bedroom_0/bed_0", "b
 
 
 def _episode():
-    goal = SimpleNamespace(goal=SimpleNamespace(receptacle_id="living_room_0/tv_stand_0"))
     return SimpleNamespace(receptacles=[SimpleNamespace(receptacle_id=r) for r in RECS], searches=SearchLedger(),
                            wm=SimpleNamespace(object=lambda oid: SimpleNamespace(label="dice_set")),
-                           spec=SimpleNamespace(object=lambda oid: goal), seed=0,
+                           agent=SimpleNamespace(goal_receptacle=lambda oid: "living_room_0/tv_stand_0"), seed=0,
                            ctx=SimpleNamespace(coverage=None), outcome=SimpleNamespace(unseen_start=frozenset()))
 
 
@@ -126,10 +125,10 @@ def _belief_episode(beliefs, where):
             for oid, b in beliefs.items()}
     wm = SimpleNamespace(object=lambda oid: objs[oid], unseen=tuple(objs.values()), visible=())
     recs = [SimpleNamespace(receptacle_id=r, centroid=(x, y, 0.5), articulated=False) for r, (x, y) in where.items()]
-    goal = SimpleNamespace(goal=SimpleNamespace(receptacle_id="elsewhere"))
-    return SimpleNamespace(receptacles=recs, searches=SearchLedger(), wm=wm, spec=SimpleNamespace(object=lambda o: goal),
+    return SimpleNamespace(receptacles=recs, searches=SearchLedger(), wm=wm,
+                           agent=SimpleNamespace(goal_receptacle=lambda o: "elsewhere"),
                            seed=0, abandoned=set(), outcome=SimpleNamespace(n_steps=0, unseen_start=frozenset()),
-                           ctx=SimpleNamespace(coverage=None, geodesics=_StraightLines()), pose=lambda: (0.0, 0.0, 0.0))
+                           ctx=SimpleNamespace(coverage=None), geodesics=_StraightLines(), pose=lambda: (0.0, 0.0, 0.0))
 
 
 def test_the_index_rule_searches_a_near_receptacle_that_serves_two_objects_first():
