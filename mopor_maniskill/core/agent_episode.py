@@ -60,13 +60,15 @@ class ReceptacleModel:
 
 def support_of_box(box: Box3D, receptacles: Sequence[ReceptacleModel], margin_m: float = 0.03,
                    z_tol_m: float = 0.08) -> tuple[str, str] | None:
-    """(receptacle id, surface id) an object's box rests on: a surface whose rectangle (a
+    """(receptacle id, surface id) an object's box rests on: of the surfaces whose rectangle (a
     drawer's extended by its travel out of the front: an object seen in the open drawer) holds
-    the box centre and whose height is within ``z_tol_m`` of the box's bottom, the nearest in
-    height; None where none is (the floor, or nowhere the agent knows)."""
+    the box centre, the highest one at most ``z_tol_m`` above the box's bottom (a box fused from
+    depth whose lower part was hidden, behind a bathtub's rim, seems to float: its support is
+    still the nearest surface below it); None where none is (the floor, or nowhere the agent
+    knows)."""
     x, y, z = box.center
     bottom = z - box.size[2] / 2
-    best, best_dz = None, z_tol_m
+    best, best_z = None, -math.inf
     for rec in receptacles:
         if math.hypot(x - rec.pose.x, y - rec.pose.y) > math.hypot(*rec.size[:2]) + 0.6:
             continue
@@ -74,10 +76,9 @@ def support_of_box(box: Box3D, receptacles: Sequence[ReceptacleModel], margin_m:
             lx, ly = s.to_local(np.array([x, y]))
             hx, hy = s.half_extents
             out = rec.travel_m.get(s.surface_id, 0.0)
-            if abs(lx) <= hx + margin_m and -hy - out - margin_m <= ly <= hy + margin_m:
-                dz = abs(bottom - s.z)
-                if dz <= best_dz:
-                    best, best_dz = (rec.receptacle_id, s.surface_id), dz
+            if abs(lx) <= hx + margin_m and -hy - out - margin_m <= ly <= hy + margin_m \
+                    and best_z < s.z <= bottom + z_tol_m:
+                best, best_z = (rec.receptacle_id, s.surface_id), s.z
     return best
 
 

@@ -10,10 +10,12 @@ with the receptacle catalog (category -> geometry kind, size range, wall or free
   wall receptacle's back is the side of its box with the least seen floor beyond it in the
   agent's map ``M^2D`` (a wall, or the floor hidden behind it); among the four, the one whose
   width and depth fit the category's size ranges best and has the wall behind wins.
-- **Size.** The measured extents, clamped to the category's ranges. For an articulated one the
-  depth is measured from the back (the opened fronts stood in front) and its width is that of
-  the occupied map cells along its back half (open doors swing out of its sides, the map holds
-  the closed carcass). The height is the box's top (its bottom is often hidden by a plinth).
+- **Size.** The measured extents, clamped to the category's ranges (a box seen only in part is
+  smaller than the thing: grown to the category's least size from the face the views saw, its
+  front, and sideways to where the agent saw no floor). For an articulated one the depth is measured from the back (the opened fronts stood
+  in front) and its width is that of the occupied map cells along its back half (open doors
+  swing out of its sides, the map holds the closed carcass). The height is the box's top,
+  clamped likewise (its bottom is often hidden by a plinth).
 - **Surfaces.** The catalog geometry's resting surfaces for that size (the same
   :func:`~mopor_maniskill.core.furniture.build_furniture` the scene is built from, so surface ids
   are the scene's), placed by the fitted pose; enclosed ones included (flagged). A drawer's
@@ -70,6 +72,13 @@ def _strip(pose: Pose2D, w: float, d: float, near: float, far: float, n: int = 1
     return np.array([pose.transform(float(x), float(y)) for x in xs for y in ys])
 
 
+def _inside(pose: Pose2D, w: float, d: float, n: int = 8) -> np.ndarray:
+    """World points spread over a ``w`` x ``d`` footprint, 5 cm in from its edges."""
+    xs = np.linspace(-w / 2 + 0.05, w / 2 - 0.05, n) if w > 0.1 else np.zeros(1)
+    ys = np.linspace(-d / 2 + 0.05, d / 2 - 0.05, 3) if d > 0.1 else np.zeros(1)
+    return np.array([pose.transform(float(x), float(y)) for x in xs for y in ys])
+
+
 def fit_receptacle(entry: ReceptacleEntry, grid: M2D) -> ReceptacleModel:
     """The pose, size and surfaces of one perceived receptacle (see the module docstring)."""
     cat = RECEPTACLE_CATEGORIES.get(entry.category)
@@ -96,13 +105,20 @@ def fit_receptacle(entry: ReceptacleEntry, grid: M2D) -> ReceptacleModel:
         if articulated:
             d = float(np.clip(d_m, d_lo, d_hi))
             w = _carcass_width(grid, back, back_dir, w_m, d, yaw) or w_m
-            w = float(np.clip(w, w_lo, w_hi))
         else:
-            d = float(np.clip(d_m, d_lo, d_hi)) if d_m > d_hi else d_m
-            w = float(np.clip(w_m, w_lo, w_hi)) if w_m > w_hi else w_m
-        c = back - back_dir * d / 2
+            d = float(np.clip(d_m, d_lo, d_hi))
+            w = w_m
+        w = float(np.clip(w, w_lo, w_hi))
+        # an articulated one keeps its back (its opened fronts stood in front); a box deeper than
+        # the category keeps its back too (the wall); one seen shallower than the category keeps
+        # its front, the face the views saw (the back was hidden)
+        c = back - back_dir * d / 2 if articulated or d_m >= d else centre - back_dir * d_m / 2 + back_dir * d / 2
         if articulated:  # centred on the carcass found along the back
             c = c + _along(yaw) * _carcass_offset(grid, back, back_dir, w_m, d, yaw)
+        elif w > w_m + 1e-6:  # seen narrower than the category: grown where no floor was seen
+            grow = (w - w_m) / 2
+            c = min((c + _along(yaw) * k for k in (0.0, -grow, grow)),
+                    key=lambda p: 1.0 - _unseen_fraction(grid, free_seen, _inside(Pose2D(p[0], p[1], yaw), w, d)))
         pose = Pose2D(float(c[0]), float(c[1]), yaw)
         fit = _misfit(w_m if not articulated else w, w_lo, w_hi) + (0.0 if articulated else _misfit(d_m, d_lo, d_hi))
         score = 2.0 * fit
