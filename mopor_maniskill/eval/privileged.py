@@ -133,10 +133,10 @@ def agent_episode_from_spec(spec: EpisodeSpec, ctx: SkillContext, objects, recep
                         ctx.grid, support, rooms, "privileged")
 
 
-def sim_support(env) -> Callable[[str, Box3D], tuple[str, str] | None]:
-    """The privileged maps' support of an object: asked of the simulator at its box centre."""
-    def support(oid: str, box: Box3D):
-        return support_of(env, oid, position=box.center, z_tol_m=0.08)
+def sim_support(env) -> Callable[[str, ObjectEntry], tuple[str, str] | None]:
+    """The privileged maps' support of an object: asked of the simulator at its observed centroid."""
+    def support(oid: str, entry: ObjectEntry):
+        return support_of(env, oid, position=entry.centroid, z_tol_m=0.08)
     return support
 
 
