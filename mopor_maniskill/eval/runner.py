@@ -172,6 +172,7 @@ class EpisodeRunner:
         if self.search.full_knowledge:  # every goal, also those the exploration missed
             self.goal_objects = privileged.with_missed_goals(truth, self.goal_objects)
         if self._perceived_maps:
+            self.goal_perceiver.floor.add_path(self.ctx.trajectory)  # the floor its base drove over
             ident = privileged.identity(truth)
             self.agent = self._fused(lambda: agent_episode_from_perception(
                 *ident, self.goal_objects, self.receptacles, self.goal_perceiver.floor))

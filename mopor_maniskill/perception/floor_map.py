@@ -10,7 +10,8 @@ opened, after it closed, from other stands), so the map holds the closed furnitu
 agent saw it most. Cells no frame showed are **unknown, counted as occupied**: the agent plans
 only through floor it has seen (so no path leaves the apartment through a wall face it never
 saw); the price is a little less free floor under and behind furniture, where the skills do not
-drive anyway (docs/design.md, "Agent side and skills").
+drive anyway (docs/design.md, "Agent side and skills"). The floor the base itself drove over
+(its odometry, :meth:`FloorEvidence.add_path`) is free whatever the frames said.
 
 Points are kept per frame at 1 cm, so the map can be rasterised on any lattice later
 (:meth:`FloorEvidence.to_m2d`, e.g. on the episode map's own frame to compare the two cell by
@@ -22,6 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
 from mopor_maniskill.core.navgrid import DEFAULT_BAND_M, DEFAULT_RESOLUTION_M, M2D
 
@@ -46,6 +48,9 @@ class FloorMapConfig:
     """The map's bounds: the observed points' extent plus this margin (unknown, so occupied)."""
     unknown_is_occupied: bool = True
     """Cells no frame showed count as occupied (True) or free (False)."""
+    path_radius_m: float = 0.15
+    """Cells within this distance of a base position the agent drove through are free (its own
+    body stood there; the camera never sees the floor under it)."""
 
     def __post_init__(self):
         if not self.band_m[1] > self.band_m[0]:
@@ -63,6 +68,7 @@ class FloorEvidence:
         self._floor: list[np.ndarray] = []
         self._lo = np.array([np.inf, np.inf])
         self._hi = np.array([-np.inf, -np.inf])
+        self._path: list[np.ndarray] = []
 
     @property
     def n_frames(self) -> int:
@@ -86,6 +92,13 @@ class FloorEvidence:
         if len(seen):
             self._lo = np.minimum(self._lo, seen.min(0) * _Q)
             self._hi = np.maximum(self._hi, (seen.max(0) + 1) * _Q)
+
+    def add_path(self, xy) -> None:
+        """Base positions (N, 2) the agent drove through (its odometry): free floor."""
+        p = np.asarray(xy, dtype=float)
+        p = p.reshape(-1, p.shape[-1])[:, :2] if p.size else np.zeros((0, 2))
+        if len(p):
+            self._path.append(p)
 
     def bounds(self) -> tuple[float, float, float, float]:
         """(x0, y0, x1, y1): the observed points' extent plus the margin."""
@@ -119,7 +132,23 @@ class FloorEvidence:
         occ = obst > flo
         if unknown:
             occ |= (obst == 0) & (flo == 0)
+        if self._path:
+            occ &= ~_near(frame, np.concatenate(self._path), cfg.path_radius_m)
         return M2D(frame.origin_xy, frame.resolution_m, occ, frame.agent_radius_m)
+
+
+def _near(grid: M2D, xy: np.ndarray, radius_m: float) -> np.ndarray:
+    """Cells of ``grid`` whose centre lies within ``radius_m`` of any of the points ``xy``."""
+    out = np.zeros(grid.shape, bool)
+    rc = grid.world_to_cell(xy)
+    keep = grid.in_bounds(rc)
+    if not keep.any():
+        return out
+    out[rc[keep, 0], rc[keep, 1]] = True
+    n = int(np.ceil(radius_m / grid.resolution_m))
+    k = np.arange(-n, n + 1) * grid.resolution_m
+    disk = (k[:, None] ** 2 + k[None, :] ** 2) <= radius_m ** 2
+    return ndimage.binary_dilation(out, structure=disk)
 
 
 def _cells(q: np.ndarray, grid: M2D) -> np.ndarray:

@@ -6,6 +6,7 @@ attribute read made from an agent-side module (the skills, the env, the scorer a
 from __future__ import annotations
 
 import sys
+import types
 
 import pytest
 
@@ -57,9 +58,14 @@ CONFIG = EvalConfig(maps="perceived")
 def test_the_guard_catches_a_read_from_an_agent_side_module():
     guard = GuardedSpec(generate_episode("single-room-5", 11, 2))
     assert len(guard.objects) == 5  # a test module may read it
-    with pytest.raises(AgentReadSpec, match="eval.runner:1 read spec.objects"):
-        exec("guard.objects", {"__name__": "mopor_maniskill.eval.runner", "guard": guard})
-    assert guard.reads == ["mopor_maniskill.eval.runner:1 read spec.objects"]
+    def read(spec):
+        return spec.objects
+
+    # the same code as if it were the runner's: its frame's module is the agent side
+    as_runner = types.FunctionType(read.__code__, {"__name__": "mopor_maniskill.eval.runner"})
+    with pytest.raises(AgentReadSpec, match=r"eval.runner:\d+ read spec.objects"):
+        as_runner(guard)
+    assert len(guard.reads) == 1
 
 
 def test_ours_with_perceived_maps_runs_an_episode_without_reading_the_spec():

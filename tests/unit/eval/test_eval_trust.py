@@ -8,6 +8,7 @@ The episodes are stand-ins (``mopor_eval_fakes``, put in place of ``run_task``):
 from __future__ import annotations
 
 import functools
+import hashlib
 import json
 import os
 import stat
@@ -21,7 +22,7 @@ from mopor_maniskill.eval import driver
 from mopor_maniskill.eval.backends import failed_row
 from mopor_maniskill.eval.driver import EvalRun, EvalRunError, internal_failure, run_eval
 from mopor_maniskill.eval.results import read_rows, rewrite
-from mopor_maniskill.eval.task import EvalConfig, EvalTask
+from mopor_maniskill.eval.task import EvalConfig, EvalTask, config_hash
 
 SPLIT = "multi-10-po"
 
@@ -77,6 +78,7 @@ BAD_ARGS = [  # (extra arguments, the flag the message must name)
     (["--confusion-rate", "-0.1"], "--confusion-rate"),
     (["--shard", "2/2"], "--shard"),
     (["--backend", "dask"], "backend"),
+    (["--maps", "oracle"], "--maps"),
 ]
 
 
@@ -171,6 +173,7 @@ def test_run_eval_refuses_duplicate_or_no_methods_before_writing(tmp_path):
     (["--camera", "64"], 7, ["--camera"]),
     (["--miss-rate", "0.1"], 7, ["--miss-rate"]),
     (["--confusion-rate", "0.2"], 7, ["--confusion-rate"]),
+    (["--maps", "perceived"], 7, ["--maps"]),
     ([], 8, ["--seed"]),
     (["--camera", "96"], 9, ["--camera", "--seed"]),
 ])
@@ -184,6 +187,15 @@ def test_resume_with_other_settings_is_refused_and_changes_nothing(episodes, tmp
     line = _one_line(capsys.readouterr().err)
     assert all(f in line for f in flags), line
     assert _snapshot(out) == before
+
+
+def test_privileged_maps_hash_as_before_the_setting_existed():
+    before = EvalConfig().to_dict()
+    for k in ("video_dir", "navigation", "maps"):  # the fields a run before the choices hashed without
+        before.pop(k)
+    assert config_hash(EvalConfig(maps="privileged")) == hashlib.sha1(
+        json.dumps(before, sort_keys=True).encode()).hexdigest()[:10]
+    assert config_hash(EvalConfig(maps="perceived")) != config_hash(EvalConfig())
 
 
 def test_resume_without_run_json_is_checked_by_the_rows_config_hash(episodes, tmp_path, capsys):

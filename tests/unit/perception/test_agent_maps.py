@@ -179,3 +179,13 @@ def test_the_agent_episode_from_perception_holds_the_supports_it_saw():
         (agent.model("l/coffee_table_0").pose.x, agent.model("l/coffee_table_0").pose.y))
     with pytest.raises(KeyError, match="no receptacle"):
         agent.model("elsewhere")
+
+
+def test_the_floor_the_base_drove_over_is_free():
+    ev = FloorEvidence()
+    ev.add(render(Pose2D(0.0, 0.0, 0.0), [BOX]))
+    assert _occupied(ev.to_m2d(BOUNDS), (0.0, 0.0))  # under the camera: never seen
+    ev.add_path([(0.0, 0.0, 0.0), (0.0, 0.3, 1.0)])
+    grid = ev.to_m2d(BOUNDS)
+    assert not _occupied(grid, (0.0, 0.0)) and not _occupied(grid, (0.1, 0.3))
+    assert _occupied(grid, (0.0, -0.3))  # beyond its body
