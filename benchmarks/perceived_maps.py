@@ -8,8 +8,8 @@ floor the perceived map blocks or frees, for unknown cells counted as occupied, 
 and as free), geodesic distances between the agent's start, every receptacle centre and every
 goal position on the two maps (the agent's own map on its own lattice), the fitted receptacles
 (heading, centre and size errors, resting-surface centre and height errors by surface id) and
-the goal supports (the spec's goal receptacle and surface). docs/design.md, "Agent side and
-skills".
+the goal supports (the spec's goal receptacle and surface).
+docs/design.md, "Agent side and skills".
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""At run time the agent side reads nothing of the episode spec (docs/design.md, "Agent side and
-skills"): ``ours`` with perceived maps runs one episode while the env's spec raises on any
+"""At run time the agent side reads nothing of the episode spec
+(docs/design.md, "Agent side and skills"): ``ours`` with perceived maps runs one episode while the env's spec raises on any
 attribute read made from an agent-side module (the skills, the env, the scorer and
 ``eval/privileged.py`` read it as before)."""
 
