@@ -64,7 +64,7 @@ class FloorEvidence:
 
     def __init__(self, config: FloorMapConfig | None = None):
         self.config = config or FloorMapConfig()
-        self._obstacle: list[np.ndarray] = []  # per frame: unique (x, y) at 1 cm, int32 (N, 2)
+        self._obstacle: list[np.ndarray] = []  # per frame: unique 1 cm (x, y) points, packed (see _pack)
         self._floor: list[np.ndarray] = []
         self._lo = np.array([np.inf, np.inf])
         self._hi = np.array([-np.inf, -np.inf])
@@ -79,15 +79,15 @@ class FloorEvidence:
         cfg = self.config
         pts = backproject(frame, frame.depth_m <= cfg.max_depth_m)
         if len(pts) == 0:
-            self._obstacle.append(np.zeros((0, 2), np.int32))
-            self._floor.append(np.zeros((0, 2), np.int32))
+            self._obstacle.append(np.zeros(0, np.int64))
+            self._floor.append(np.zeros(0, np.int64))
             return
         h = pts[:, 2]
         q = np.floor(pts[:, :2] / _Q).astype(np.int32)
         obstacle = (h >= cfg.band_m[0]) & (h <= cfg.band_m[1])
         floor = h < cfg.band_m[0]
-        self._obstacle.append(np.unique(q[obstacle], axis=0))
-        self._floor.append(np.unique(q[floor], axis=0))
+        self._obstacle.append(np.unique(_pack(q[obstacle])))
+        self._floor.append(np.unique(_pack(q[floor])))
         seen = q[obstacle | floor]
         if len(seen):
             self._lo = np.minimum(self._lo, seen.min(0) * _Q)
@@ -151,10 +151,24 @@ def _near(grid: M2D, xy: np.ndarray, radius_m: float) -> np.ndarray:
     return ndimage.binary_dilation(out, structure=disk)
 
 
-def _cells(q: np.ndarray, grid: M2D) -> np.ndarray:
-    """Unique flat cell indices of ``grid`` holding the 1 cm points ``q`` (outside: dropped)."""
-    if len(q) == 0:
+def _pack(q: np.ndarray) -> np.ndarray:
+    """1 cm integer points (N, 2) as one int64 each (x in the high 32 bits), so that one 1-D
+    ``np.unique`` finds a frame's distinct points (several times faster than ``axis=0``)."""
+    return (q[:, 0].astype(np.int64) << 32) | (q[:, 1].astype(np.int64) & 0xFFFFFFFF)
+
+
+def _unpack(code: np.ndarray) -> np.ndarray:
+    x = (code >> 32).astype(np.int64)
+    y = (code & 0xFFFFFFFF).astype(np.int64)
+    y = np.where(y >= 1 << 31, y - (1 << 32), y)
+    return np.stack([x, y], axis=1)
+
+
+def _cells(code: np.ndarray, grid: M2D) -> np.ndarray:
+    """Unique flat cell indices of ``grid`` holding the packed 1 cm points (outside: dropped)."""
+    if len(code) == 0:
         return np.zeros(0, np.int64)
+    q = _unpack(code)
     rc = grid.world_to_cell((q + 0.5) * _Q)
     ok = grid.in_bounds(rc)
     return np.unique(rc[ok, 0].astype(np.int64) * grid.shape[1] + rc[ok, 1])
