@@ -20,6 +20,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "uodm": ("mopor_maniskill.policies.uodm.cli", "unseen-object discovery: train, score pairs, evaluate (NDCG@5)"),
     "planner": ("mopor_maniskill.policies.planner.cli", "DSG-CQL task planner: train the Q-network, benchmark planners against the oracle"),
     "eval": ("mopor_maniskill.commands.eval", "evaluate methods on benchmark splits: episodes.csv, Table-1 summary, TTL plot"),
+    "perception": ("mopor_maniskill.commands.perception", "learned segmenter: render labelled frames, train it, evaluate it (precision/recall, IoU)"),
     "skills": ("mopor_maniskill.commands.skills_check", "scripted skills: tidy benchmark episodes with ground-truth positions (check)"),
 }
 

@@ -1,0 +1,117 @@
+"""The learned segmenter: a small U-Net on RGB-D, trained from scratch, that labels every pixel
+with a class of :mod:`.classes` (background, an object category, a receptacle category).
+
+Fully convolutional: any frame whose sides are multiples of 16 (128 and 256 px cameras). Input
+channels: RGB scaled to [0, 1] and depth in metres divided by 4 (0: no return), clipped at
+``max_depth_m``. The shipped weights (``weights/segnet.pt``, package data) are what
+``mopor perception train`` writes; :func:`load_segnet` reads them once per process. See
+docs/design.md, "Learned perception".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from .classes import CLASS_NAMES, N_CLASSES
+from .frames import CameraFrame
+
+__all__ = ["SHIPPED_WEIGHTS", "SegNet", "SegNetError", "Segmentation", "frame_input", "load_segnet", "segment"]
+
+SHIPPED_WEIGHTS = Path(__file__).parent / "weights" / "segnet.pt"
+MAX_DEPTH_M = 8.0
+DEPTH_SCALE_M = 4.0
+
+
+class SegNetError(ValueError):
+    """Missing or mismatched segmenter weights, or a frame the network cannot take."""
+
+
+def _conv(cin: int, cout: int) -> list[nn.Module]:
+    return [nn.Conv2d(cin, cout, 3, padding=1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True)]
+
+
+def _block(cin: int, cout: int, convs: int = 2) -> nn.Sequential:
+    return nn.Sequential(*_conv(cin, cout), *[m for _ in range(convs - 1) for m in _conv(cout, cout)])
+
+
+class SegNet(nn.Module):
+    """A four-level U-Net: ``width``, 2x, 4x, 8x, 8x channels down (two 3x3 convolutions per
+    level), one 3x3 convolution per level up over the upsampled features and the skip, a 1x1
+    head with one logit per class."""
+
+    def __init__(self, width: int = 12, n_classes: int = N_CLASSES, in_channels: int = 4):
+        super().__init__()
+        self.width, self.n_classes = int(width), int(n_classes)
+        w = self.width
+        chans = [w, 2 * w, 4 * w, 8 * w, 8 * w]
+        self.down = nn.ModuleList([_block(in_channels, chans[0])] +
+                                  [_block(chans[i], chans[i + 1]) for i in range(4)])
+        self.up = nn.ModuleList([_block(chans[i + 1] + chans[i], chans[i], 1) for i in reversed(range(4))])
+        self.head = nn.Conv2d(chans[0], n_classes, 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        skips = []
+        for i, block in enumerate(self.down):
+            x = block(x if i == 0 else F.max_pool2d(x, 2))
+            skips.append(x)
+        x = skips.pop()
+        for block in self.up:
+            s = skips.pop()
+            x = block(torch.cat([F.interpolate(x, size=s.shape[-2:], mode="bilinear", align_corners=False), s], 1))
+        return self.head(x)
+
+
+def frame_input(rgb: np.ndarray, depth_m: np.ndarray) -> torch.Tensor:
+    """The (1, 4, H, W) float input of one frame (``rgb`` H x W x 3 uint8, depth in metres)."""
+    rgb_t = torch.as_tensor(np.asarray(rgb), dtype=torch.float32).permute(2, 0, 1) / 255.0
+    d = torch.as_tensor(np.asarray(depth_m, dtype=np.float32)).clamp(0.0, MAX_DEPTH_M) / DEPTH_SCALE_M
+    return torch.cat([rgb_t, d[None]], 0)[None]
+
+
+@dataclass(frozen=True, eq=False)
+class Segmentation:
+    """Per-pixel ``classes`` (H x W int64) and the softmax ``confidence`` of that class."""
+
+    classes: np.ndarray
+    confidence: np.ndarray
+
+
+def segment(net: SegNet, frame: CameraFrame) -> Segmentation:
+    """Classes of every pixel of ``frame`` (needs its RGB); sides must be multiples of 16."""
+    if frame.rgb is None:
+        raise SegNetError("the learned segmenter needs the frame's RGB (obs_mode rgb+depth+segmentation)")
+    h, w = frame.shape
+    if h % 16 or w % 16:
+        raise SegNetError(f"frame sides must be multiples of 16, got {h} x {w}")
+    with torch.inference_mode():
+        p = torch.softmax(net(frame_input(frame.rgb, frame.depth_m)), 1)[0]
+        conf, cls = p.max(0)
+    return Segmentation(cls.numpy().astype(np.int64), conf.numpy())
+
+
+_LOADED: dict[str, SegNet] = {}
+
+
+def load_segnet(path: str | Path | None = None) -> SegNet:
+    """The segmenter with the weights at ``path`` (default: the shipped ones), in eval mode,
+    loaded once per process."""
+    p = Path(path) if path is not None else SHIPPED_WEIGHTS
+    key = str(p.resolve())
+    if key in _LOADED:
+        return _LOADED[key]
+    if not p.is_file():
+        raise SegNetError(f"no segmenter weights at {p} (train them: mopor perception train)")
+    ckpt = torch.load(p, map_location="cpu", weights_only=True)
+    if tuple(ckpt.get("classes", ())) != CLASS_NAMES:
+        raise SegNetError(f"{p}: its classes differ from perception.classes.CLASS_NAMES (retrain)")
+    net = SegNet(int(ckpt["width"]), len(CLASS_NAMES))
+    net.load_state_dict({k: v.float() for k, v in ckpt["state_dict"].items()})
+    net.eval()
+    _LOADED[key] = net
+    return net

@@ -1,0 +1,175 @@
+"""Training the segmenter (:class:`~.segnet.SegNet`) from scratch on labelled frames.
+
+Frames come from ``mopor perception data`` (one ``.npz`` per episode: rgb, depth, label). Each
+batch holds ``crop`` x ``crop`` crops, most of them centred near an object pixel (objects
+cover a fraction of a percent of the pixels; a marker 4-20 px), the rest anywhere; crops are
+flipped left-right at random and their brightness jittered. The loss is cross-entropy with
+class weights ``freq ** -0.5`` (normalised to a pixel mean of 1, capped at ``max_weight``), so
+small classes count without drowning the background. The learning rate follows a cosine over
+the time budget; the weights are written every few minutes and at the end (float16 tensors).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.nn import functional as F
+
+from .classes import CLASS_NAMES, N_CLASSES, class_kind
+from .segnet import DEPTH_SCALE_M, MAX_DEPTH_M, SegNet
+
+__all__ = ["Frames", "TrainConfig", "class_weights", "load_frames", "save_weights", "train"]
+
+_IS_OBJECT = np.array([class_kind(k) == "object" for k in range(N_CLASSES)])
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Training settings (see :mod:`.segnet_train`)."""
+
+    minutes: float = 40.0
+    """Wall-clock budget."""
+    batch: int = 12
+    """Crops per batch, in units of full 128 px frames (``batch * (128 / crop) ** 2`` crops)."""
+    crop: int = 64
+    """Crop side (pixels)."""
+    object_crops: float = 0.7
+    """Share of the crops centred near an object pixel."""
+    lr: float = 3e-3
+    """Peak AdamW learning rate."""
+    weight_decay: float = 1e-4
+    """AdamW weight decay."""
+    max_weight: float = 30.0
+    """Cap on a class's loss weight (relative to a pixel mean of 1)."""
+    width: int = 12
+    """U-Net width."""
+    seed: int = 0
+    """Seed of initialisation and sampling."""
+    threads: int = 1
+    """Torch threads."""
+    save_every_s: float = 300.0
+    """Write the weights this often while training."""
+
+
+@dataclass(frozen=True, eq=False)
+class Frames:
+    """Stacked frames: ``rgb`` (N, H, W, 3) uint8, ``depth`` (N, H, W) float16, ``label`` (N, H, W) uint8."""
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    label: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.label)
+
+
+def load_frames(folder: Path, limit: int = 0) -> Frames:
+    """Every frame of the ``.npz`` files in ``folder`` (at most ``limit`` when > 0)."""
+    files = sorted(p for p in Path(folder).glob("*.npz") if not p.name.endswith(".tmp.npz"))
+    if not files:
+        raise FileNotFoundError(f"no .npz frames in {folder} (render them: mopor perception data)")
+    rgb, depth, label = [], [], []
+    n = 0
+    for f in files:
+        with np.load(f) as d:
+            rgb.append(d["rgb"])
+            depth.append(d["depth"])
+            label.append(d["label"])
+        n += len(label[-1])
+        if limit and n >= limit:
+            break
+    out = Frames(np.concatenate(rgb), np.concatenate(depth), np.concatenate(label))
+    return Frames(out.rgb[:limit], out.depth[:limit], out.label[:limit]) if limit else out
+
+
+def class_weights(label: np.ndarray, max_weight: float) -> np.ndarray:
+    """Per-class loss weights ``freq ** -0.5``, pixel mean 1, at most ``max_weight`` (absent
+    classes get the cap)."""
+    counts = np.bincount(label.reshape(-1), minlength=N_CLASSES).astype(np.float64)
+    freq = counts / counts.sum()
+    w = np.where(freq > 0, 1.0 / np.sqrt(np.maximum(freq, 1e-12)), 0.0)
+    w /= (w * freq).sum()
+    return np.where(freq > 0, np.minimum(w, max_weight), max_weight)
+
+
+def _batch(frames: Frames, rng: np.random.Generator, n: int, crop: int, object_share: float,
+           with_objects: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
+    H, W = frames.label.shape[1:]
+    xs = np.empty((n, 4, crop, crop), dtype=np.float32)
+    ys = np.empty((n, crop, crop), dtype=np.int64)
+    for k in range(n):
+        if len(with_objects) and rng.random() < object_share:
+            i = int(with_objects[rng.integers(len(with_objects))])
+            rr, cc = np.nonzero(_IS_OBJECT[frames.label[i]])
+            j = int(rng.integers(len(rr)))
+            r0 = int(np.clip(rr[j] - crop // 2 + rng.integers(-crop // 3, crop // 3 + 1), 0, H - crop))
+            c0 = int(np.clip(cc[j] - crop // 2 + rng.integers(-crop // 3, crop // 3 + 1), 0, W - crop))
+        else:
+            i = int(rng.integers(len(frames)))
+            r0, c0 = int(rng.integers(H - crop + 1)), int(rng.integers(W - crop + 1))
+        sl = (i, slice(r0, r0 + crop), slice(c0, c0 + crop))
+        rgb = frames.rgb[sl].astype(np.float32) / 255.0 * rng.uniform(0.85, 1.15)
+        d = np.clip(frames.depth[sl].astype(np.float32), 0.0, MAX_DEPTH_M) / DEPTH_SCALE_M
+        y = frames.label[sl]
+        if rng.random() < 0.5:
+            rgb, d, y = rgb[:, ::-1], d[:, ::-1], y[:, ::-1]
+        xs[k, :3] = np.clip(rgb, 0.0, 1.0).transpose(2, 0, 1)
+        xs[k, 3] = d
+        ys[k] = y
+    return torch.from_numpy(xs), torch.from_numpy(ys)
+
+
+def save_weights(net: SegNet, path: Path, meta: dict) -> None:
+    """Write the weights (float16 tensors) with the class list and ``meta``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    state = {k: (v.half() if v.is_floating_point() else v) for k, v in net.state_dict().items()}
+    tmp = path.with_suffix(".tmp")
+    torch.save({"width": net.width, "classes": list(CLASS_NAMES), "state_dict": state, "meta": meta}, tmp)
+    tmp.replace(path)
+
+
+def train(data: Path, out: Path, config: TrainConfig = TrainConfig(), log=print) -> SegNet:
+    """Train from scratch on the frames in ``data`` for ``config.minutes``; write ``out``."""
+    torch.set_num_threads(config.threads)
+    torch.manual_seed(config.seed)
+    rng = np.random.default_rng(config.seed)
+    frames = load_frames(data)
+    with_objects = np.flatnonzero(_IS_OBJECT[frames.label].any(axis=(1, 2)))
+    weights = torch.tensor(class_weights(frames.label, config.max_weight), dtype=torch.float32)
+    log(f"{len(frames)} frames ({len(with_objects)} with objects) from {data}")
+    net = SegNet(config.width)
+    opt = torch.optim.AdamW(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    n_crops = max(1, round(config.batch * (128 / config.crop) ** 2))
+    budget_s = config.minutes * 60.0
+    t0 = last_save = time.perf_counter()
+    it, run_loss = 0, 0.0
+    meta = {"config": asdict(config), "data": str(data), "frames": len(frames)}
+    net.train()
+    while True:
+        el = time.perf_counter() - t0
+        if el >= budget_s:
+            break
+        for g in opt.param_groups:
+            g["lr"] = config.lr * (0.02 + 0.98 * 0.5 * (1 + math.cos(math.pi * el / budget_s)))
+        x, y = _batch(frames, rng, n_crops, config.crop, config.object_crops, with_objects)
+        loss = F.cross_entropy(net(x), y, weight=weights)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        it += 1
+        run_loss = 0.95 * run_loss + 0.05 * loss.item() if it > 1 else loss.item()
+        if it % 50 == 0:
+            log(f"iter {it}  loss {run_loss:.3f}  {el / 60:.1f} min")
+        if time.perf_counter() - last_save > config.save_every_s:
+            save_weights(net, out, meta | {"iterations": it, "minutes": el / 60})
+            last_save = time.perf_counter()
+    net.eval()
+    save_weights(net, out, meta | {"iterations": it, "minutes": (time.perf_counter() - t0) / 60})
+    log(f"wrote {out} after {it} iterations")
+    return net
