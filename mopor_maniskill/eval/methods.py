@@ -16,7 +16,7 @@ from typing import Literal
 
 __all__ = ["Method", "MethodError", "get_method", "load_object", "method_names", "register"]
 
-Perception = Literal["gt", "rgbd"]
+Perception = Literal["gt", "rgbd", "learned"]
 
 
 class MethodError(KeyError):
@@ -30,7 +30,9 @@ class MethodError(KeyError):
 class Method:
     """One row of Table 1.
 
-    ``perception``: 'rgbd' (geometry from depth) or 'gt' (simulator poses). ``search``: a
+    ``perception``: 'rgbd' (geometry from depth, labels from the simulator's segmentation),
+    'learned' (labels and instances from the learned segmenter on RGB-D, geometry from depth)
+    or 'gt' (simulator poses). ``search``: a
     search strategy of :mod:`.searchers` ('uodm': ranked by UODM, 'random': uniformly random
     receptacle order, 'coverage': explore before rearranging, never opening a receptacle,
     'oracle': every object's current position is known from the start) or ``module:Class``.
@@ -46,8 +48,9 @@ class Method:
     description: str
 
     def __post_init__(self):
-        if self.perception not in ("gt", "rgbd"):
-            raise MethodError(f"method {self.name}: perception must be 'gt' or 'rgbd', got {self.perception!r}")
+        if self.perception not in ("gt", "rgbd", "learned"):
+            raise MethodError(f"method {self.name}: perception must be 'gt', 'rgbd' or 'learned', "
+                              f"got {self.perception!r}")
         if (self.search == "oracle") != (self.planner == "oracle"):
             raise MethodError(f"method {self.name}: the oracle planner needs oracle search (full knowledge) and back")
 

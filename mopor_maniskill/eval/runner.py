@@ -101,7 +101,7 @@ class EpisodeRunner:
             mode=self.method.perception, seed=self.seed,
             miss_rate=self.config.miss_rate if noisy else 0.0,
             confusion_rate=self.config.confusion_rate if noisy else 0.0)
-        self.goal_perceiver = Perceiver(self.perception_config, self.spec)
+        self.goal_perceiver = Perceiver(self.perception_config, self.spec, env)
         self.ctx = SkillContext(env, grid=self.grid, perceivers=[self.goal_perceiver], record_trajectory=True,
                                 navigation=self.config.navigation)
         self.search = make_searcher(self.method.search)
@@ -156,7 +156,7 @@ class EpisodeRunner:
         self.env.reset(options={"phase": "current"})
         self.ctx.last_obs = None
         self.ctx.trajectory.clear()
-        self.current_perceiver = Perceiver(self.perception_config, self.spec)
+        self.current_perceiver = Perceiver(self.perception_config, self.spec, self.env)
         self.ctx.perceivers = [self.current_perceiver]
         if isinstance(self.env, FrameRecorder):  # film the rearrangement phase
             self.env.active = True

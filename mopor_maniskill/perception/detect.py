@@ -1,10 +1,14 @@
-"""Per-frame detections in two modes, with optional detector noise.
+"""Per-frame detections in three modes, with optional detector noise.
 
 - ``gt``: instance ids from the simulator segmentation and geometry from the simulator's poses
   (the boxes passed in ``gt_boxes``): an upper bound for perception.
 - ``rgbd``: labels from the segmentation masks, geometry from the depth image only: the
   masked pixels are back-projected into world points; boxes are fitted after fusing views
   (:mod:`mopor_maniskill.perception.fusion`).
+- ``learned``: labels from the learned segmenter (:mod:`.segnet`) on RGB-D, instances from its
+  class masks split by 3D clustering (DBSCAN of the back-projected pixels of each class); the
+  segment table is not read. Detections carry no instance id: the learned memory
+  (:mod:`.tracks`) associates them across views.
 
 Noise stands in for a learned detector: each instance in each frame is dropped with
 ``miss_rate`` and its label replaced by another known label with ``confusion_rate``.
@@ -22,9 +26,11 @@ from mopor_maniskill.core.boxes import Box3D
 
 from .frames import CameraFrame, backproject
 
-__all__ = ["Detection", "PerceptionConfig", "PerceptionError", "SegmentLabel", "detect"]
+__all__ = ["MODES", "Detection", "PerceptionConfig", "PerceptionError", "SegmentLabel", "detect", "detect_learned",
+           "split_instances"]
 
-Mode = Literal["gt", "rgbd"]
+Mode = Literal["gt", "rgbd", "learned"]
+MODES = ("gt", "rgbd", "learned")
 
 
 class PerceptionError(ValueError):
@@ -45,7 +51,8 @@ class PerceptionConfig:
     """How frames become detections."""
 
     mode: Mode = "gt"
-    """'gt' (simulator poses) or 'rgbd' (geometry from depth back-projection)."""
+    """'gt' (simulator poses), 'rgbd' (geometry from depth back-projection) or 'learned'
+    (labels and instances from the learned segmenter and depth, no simulator segmentation)."""
     min_pixels: int = 4
     """An instance needs at least this many pixels in a frame to be detected."""
     max_depth_m: float = 8.0
@@ -64,10 +71,18 @@ class PerceptionConfig:
     """open3d DBSCAN radius; the largest cluster of an instance is kept."""
     seed: int = 0
     """Seed of the noise generator."""
+    weights: str = ""
+    """learned mode: the segmenter's weights file ('' = the shipped ones)."""
+    instance_eps_m: float = 0.05
+    """learned mode: DBSCAN radius splitting one class's pixels into instances."""
+    object_gap_m: float = 0.03
+    """learned mode: a detection joins an object track of its label whose box is this close."""
+    receptacle_gap_m: float = 0.15
+    """learned mode: a detection joins a receptacle track of its label whose box is this close."""
 
     def __post_init__(self):
-        if self.mode not in ("gt", "rgbd"):
-            raise PerceptionError(f"PerceptionConfig.mode must be 'gt' or 'rgbd', got {self.mode!r}")
+        if self.mode not in MODES:
+            raise PerceptionError(f"PerceptionConfig.mode must be one of {MODES}, got {self.mode!r}")
         for name in ("miss_rate", "confusion_rate"):
             v = getattr(self, name)
             if not (0.0 <= v <= 1.0):
@@ -103,8 +118,11 @@ def detect(frame: CameraFrame, segment_table: Mapping[int, SegmentLabel], config
 
     ``segment_table`` maps segmentation ids to what they denote (articulated receptacles have
     one id per link: they are merged per receptacle). ``gt_boxes`` (id -> box) is required in gt
-    mode. ``labels`` are the object labels a confused detector may output instead.
+    mode. ``labels`` are the object labels a confused detector may output instead. In learned
+    mode ``segment_table``, ``gt_boxes`` and the noise are not used (see :func:`detect_learned`).
     """
+    if config.mode == "learned":
+        return detect_learned(frame, config)
     if config.mode == "gt" and gt_boxes is None:
         raise PerceptionError("gt mode needs gt_boxes (simulator boxes per object/receptacle id)")
     rng = rng if rng is not None else np.random.default_rng(config.seed)
@@ -146,3 +164,40 @@ def detect(frame: CameraFrame, segment_table: Mapping[int, SegmentLabel], config
             continue
         out.append(Detection(kind, iid, label, info.room, pix[key], points=pts, viewpoint=viewpoint))
     return out
+
+
+def split_instances(frame: CameraFrame, classes: np.ndarray, config: PerceptionConfig) -> list[Detection]:
+    """Detections from a per-pixel class map: each class's pixels (with a depth return within
+    ``max_depth_m``) back-projected and split by DBSCAN (radius ``instance_eps_m``) into
+    instances of at least ``min_pixels`` points; ``instance_id`` and ``room`` stay empty."""
+    from .classes import BACKGROUND, CLASS_NAMES, class_kind
+    from .dbscan import dbscan_labels
+
+    viewpoint = tuple(float(v) for v in frame.camera_position)
+    valid = (frame.depth_m > 0) & (frame.depth_m <= config.max_depth_m)
+    out: list[Detection] = []
+    for k in np.unique(classes[valid]).tolist():
+        if k == BACKGROUND:
+            continue
+        kind = class_kind(int(k))
+        if kind == "background":
+            continue
+        mask = valid & (classes == k)
+        if int(mask.sum()) < config.min_pixels:
+            continue
+        pts = backproject(frame, mask)
+        lab = dbscan_labels(pts, config.instance_eps_m, 3)
+        for c in np.unique(lab[lab >= 0]).tolist():
+            sel = pts[lab == c]
+            if len(sel) >= config.min_pixels:
+                out.append(Detection(kind, "", CLASS_NAMES[int(k)], "", len(sel), points=sel, viewpoint=viewpoint))
+    return out
+
+
+def detect_learned(frame: CameraFrame, config: PerceptionConfig) -> list[Detection]:
+    """learned mode: classes from the segmenter (:func:`.segnet.segment`), instances by
+    :func:`split_instances`. Reads only the frame's RGB, depth and camera."""
+    from .segnet import load_segnet, segment
+
+    net = load_segnet(config.weights or None)
+    return split_instances(frame, segment(net, frame).classes, config)

@@ -20,8 +20,10 @@ from mopor_maniskill.core.navgrid import M2D, Geodesics
 from mopor_maniskill.core.status import SkillStatus
 from mopor_maniskill.core.world_model import SkillResult
 from mopor_maniskill.perception import CameraFrame, PerceptionConfig, SceneMemory, detect
+from mopor_maniskill.perception.tracks import LearnedMemory
 
 from . import motion
+from .grounding import PositionGrounder
 from .motion import NAVIGATION_MODES
 from .scene import (
     OPEN_FRACTION,
@@ -57,18 +59,29 @@ __all__ = [
 
 
 class Perceiver:
-    """One perception pipeline fed by the skills: a config and the memory it fills."""
+    """One perception pipeline fed by the skills: a config and the memory it fills.
 
-    def __init__(self, config: PerceptionConfig, spec: EpisodeSpec):
+    In learned mode the memory is a :class:`~mopor_maniskill.perception.tracks.LearnedMemory`
+    whose entries are grounded to simulator ids by position in ``env``
+    (:class:`~mopor_maniskill.skills.grounding.PositionGrounder`, the one grounding step).
+    """
+
+    def __init__(self, config: PerceptionConfig, spec: EpisodeSpec, env=None):
         self.config = config
+        self.env = env
         arts = {r.id for r in spec.receptacles if r.articulated}
         rooms = {r.id: r.type for r in spec.layout.rooms}
-        self.memory = SceneMemory(config, arts, rooms)
+        if config.mode == "learned":
+            if env is None:
+                raise ValueError("learned perception needs the env to ground its entries (Perceiver(..., env))")
+            self.memory = LearnedMemory(config, arts, rooms, grounder=PositionGrounder(env))
+        else:
+            self.memory = SceneMemory(config, arts, rooms)
         self.labels = sorted({o.category for o in spec.objects})
         self.rng = np.random.default_rng(config.seed)
 
     def reset_memory(self, spec: EpisodeSpec) -> None:
-        self.__init__(self.config, spec)
+        self.__init__(self.config, spec, self.env)
 
 
 class SkillContext:

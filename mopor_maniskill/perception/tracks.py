@@ -1,0 +1,201 @@
+"""The learned mode's memory: detections without ids associated across views into tracks, and
+tracks grounded to the simulator's ids when read.
+
+Association (:meth:`LearnedMemory.add`): a detection joins the track of its kind whose majority
+label is the detection's label and whose box (the union of its detections' robust boxes: the
+10th to 90th percentile of their points per axis) lies within ``object_gap_m`` /
+``receptacle_gap_m`` of the detection's robust box, the closest one; else it opens a new track.
+In one frame an object track takes at most one detection (two apples side by side stay two).
+
+Grounding (the one step that maps perception to the simulator; see
+docs/design.md, "Learned perception"): the skills act on simulator ids (pick, place, the scorer), so when the memory is
+read each track's fused box is handed to a ``grounder`` (from the skills layer) that returns
+the id of the simulator object or receptacle at that place, by position only, or None (a false
+detection: the track is left out and counted in :attr:`LearnedMemory.ungrounded`). Tracks that
+ground to one id are one entry: their points are pooled and their label is the majority vote
+over all their views (a view labelled wrongly opens its own track, and the vote undoes it).
+Labels always come from the network, never from the simulator. Without a grounder the entries
+keep their track ids (``object#3``).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Iterable, Mapping
+from typing import Protocol
+
+import numpy as np
+
+from mopor_maniskill.core.boxes import Box3D
+from mopor_maniskill.core.world_model import ObjectEntry, ReceptacleEntry
+
+from .detect import Detection, PerceptionConfig
+from .fusion import box_from_points, clean_points
+
+__all__ = ["Grounder", "LearnedMemory"]
+
+
+class Grounder(Protocol):
+    """Maps a perceived box of ``kind`` ('object' / 'receptacle') to (simulator id, room id),
+    or None when nothing of that kind is there."""
+
+    def __call__(self, kind: str, box: Box3D) -> tuple[str, str] | None: ...
+
+
+def _robust_box(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    if len(points) < 10:
+        return points.min(0), points.max(0)
+    lo, hi = np.percentile(points, [10, 90], axis=0)
+    return lo, hi
+
+
+def _gap(lo_a, hi_a, lo_b, hi_b) -> float:
+    return float(np.linalg.norm(np.maximum(0.0, np.maximum(lo_a - hi_b, lo_b - hi_a))))
+
+
+class _Track:
+    def __init__(self, tid: str, kind: str):
+        self.id, self.kind = tid, kind
+        self.labels: Counter = Counter()
+        self.points: list[np.ndarray] = []
+        self.n_points = 0
+        self.lo = self.hi = None
+        self.views = 0
+        self.view_sum = np.zeros(4)
+        self.box: Box3D | None = None  # fused box, cached until new points arrive
+        self.grounded: str | None = None  # the simulator id of the last read
+
+    @property
+    def label(self) -> str:
+        return min(self.labels.items(), key=lambda kv: (-kv[1], kv[0]))[0]
+
+
+class LearnedMemory:
+    """Fuses learned-mode detections of one phase; the same reading interface as
+    :class:`~.fusion.SceneMemory` (``add``, ``forget``, ``seen``, ``objects``, ``receptacles``)."""
+
+    def __init__(self, config: PerceptionConfig, articulated: Iterable[str] = (),
+                 room_names: Mapping[str, str] | None = None, grounder: Grounder | None = None):
+        self.config = config
+        self.articulated = set(articulated)
+        self.room_names = dict(room_names or {})
+        self.grounder = grounder
+        self._tracks: list[_Track] = []
+        self._next = {"object": 0, "receptacle": 0}
+        self._rng = np.random.default_rng(config.seed + 7919)
+        self.n_frames = 0
+        self.ungrounded: dict[str, int] = {"object": 0, "receptacle": 0}
+        """Per kind, the tracks left out at its last read because nothing was at their place."""
+
+    # ------------------------------------------------------------------ association
+    def add(self, detections: Iterable[Detection]) -> None:
+        self.n_frames += 1
+        taken: set[int] = set()
+        for d in detections:
+            if d.points is None or len(d.points) == 0 or d.kind not in self._next:
+                continue
+            pts = np.asarray(d.points, dtype=np.float32)
+            lo, hi = _robust_box(pts)
+            gap_m = self.config.object_gap_m if d.kind == "object" else self.config.receptacle_gap_m
+            best, best_gap = None, gap_m
+            for i, t in enumerate(self._tracks):
+                if t.kind != d.kind or t.label != d.label or (d.kind == "object" and i in taken):
+                    continue
+                g = _gap(lo, hi, t.lo, t.hi)
+                if g <= best_gap:
+                    best, best_gap = i, g
+            if best is None:
+                t = _Track(f"{d.kind}#{self._next[d.kind]}", d.kind)
+                self._next[d.kind] += 1
+                self._tracks.append(t)
+                best = len(self._tracks) - 1
+                t.lo, t.hi = lo, hi
+            t = self._tracks[best]
+            taken.add(best)
+            t.lo, t.hi = np.minimum(t.lo, lo), np.maximum(t.hi, hi)
+            t.labels[d.label] += 1
+            t.views += 1
+            t.points.append(pts)
+            t.n_points += len(pts)
+            t.box = None
+            if d.viewpoint is not None:
+                t.view_sum[:3] += len(pts) * np.asarray(d.viewpoint, dtype=np.float64)
+                t.view_sum[3] += len(pts)
+            if t.n_points > 2 * self.config.max_points_per_instance:
+                allp = np.concatenate(t.points)
+                keep = self._rng.choice(len(allp), self.config.max_points_per_instance, replace=False)
+                t.points, t.n_points = [allp[keep]], len(keep)
+
+    def forget(self, kind: str, instance_id: str) -> None:
+        """Drop the tracks of one instance: those grounded to ``instance_id`` at the last read
+        or now, or whose track id it is (an object the agent just moved)."""
+        keep = []
+        for t in self._tracks:
+            gone = t.kind == kind and (t.id == instance_id or t.grounded == instance_id or
+                                       self._ground(t) == instance_id)
+            if not gone:
+                keep.append(t)
+        self._tracks = keep
+
+    # ------------------------------------------------------------------ reading
+    def _box(self, t: _Track) -> Box3D:
+        if t.box is None:
+            t.box = box_from_points(clean_points(np.concatenate(t.points), self.config))
+        return t.box
+
+    def _ground(self, t: _Track) -> str | None:
+        if self.grounder is None:
+            return t.id
+        g = self.grounder(t.kind, self._box(t))
+        return None if g is None else g[0]
+
+    def _groups(self, kind: str) -> dict[str, tuple[list[_Track], str]]:
+        groups: dict[str, tuple[list[_Track], str]] = {}
+        lost = 0
+        for t in self._tracks:
+            if t.kind != kind:
+                continue
+            if self.grounder is None:
+                gid, room = t.id, ""
+            else:
+                g = self.grounder(kind, self._box(t))
+                if g is None:
+                    t.grounded = None
+                    lost += 1
+                    continue
+                gid, room = g
+            t.grounded = gid
+            groups.setdefault(gid, ([], room))[0].append(t)
+        self.ungrounded[kind] = lost
+        return groups
+
+    def _fused(self, tracks: list[_Track]) -> tuple[Box3D, str, int, tuple[float, float, float] | None]:
+        labels: Counter = Counter()
+        for t in tracks:
+            labels.update(t.labels)
+        label = min(labels.items(), key=lambda kv: (-kv[1], kv[0]))[0]
+        box = self._box(tracks[0]) if len(tracks) == 1 else box_from_points(
+            clean_points(np.concatenate([p for t in tracks for p in t.points]), self.config))
+        acc = sum((t.view_sum for t in tracks), np.zeros(4))
+        view = tuple(float(v) for v in acc[:3] / acc[3]) if acc[3] > 0 else None
+        return box, label, sum(t.views for t in tracks), view
+
+    def seen(self, kind: str) -> set[str]:
+        return set(self._groups(kind))
+
+    def objects(self) -> tuple[ObjectEntry, ...]:
+        """``O``: one entry per grounded object (labels from the network)."""
+        out = []
+        for gid, (tracks, _room) in sorted(self._groups("object").items()):
+            box, label, views, view = self._fused(tracks)
+            out.append(ObjectEntry(gid, label, box.center, box, views, viewpoint=view))
+        return tuple(out)
+
+    def receptacles(self) -> tuple[ReceptacleEntry, ...]:
+        """``R``: one entry per grounded receptacle, labelled ``room|category``."""
+        out = []
+        for gid, (tracks, room) in sorted(self._groups("receptacle").items()):
+            box, cat, _views, _view = self._fused(tracks)
+            art = gid in self.articulated or cat in self.articulated
+            out.append(ReceptacleEntry(gid, self.room_names.get(room, room), cat, box.center, box, art))
+        return tuple(out)

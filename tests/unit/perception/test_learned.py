@@ -1,0 +1,147 @@
+"""Learned perception on synthetic frames: instances from class masks and depth, labels from the
+network (never the segment table), association across views and grounding by position."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import torch
+
+from mopor_maniskill.core.boxes import Box3D
+from mopor_maniskill.perception import CameraFrame, PerceptionConfig, detect
+from mopor_maniskill.perception.classes import (
+    CLASS_NAMES,
+    N_CLASSES,
+    class_index,
+    class_kind,
+    label_map,
+)
+from mopor_maniskill.perception.detect import Detection, split_instances
+from mopor_maniskill.perception.segnet import SegNet, load_segnet, segment
+from mopor_maniskill.perception.segnet_train import class_weights, save_weights
+from mopor_maniskill.perception.tracks import LearnedMemory
+
+H = W = 64
+K = np.array([[64.0, 0, 32], [0, 64.0, 32], [0, 0, 1]])
+E = np.concatenate([np.eye(3), np.zeros((3, 1))], 1)  # world = camera frame (z forward)
+APPLE = class_index("object", "apple")
+
+
+def frame(depth: np.ndarray, seg: np.ndarray | None = None, rgb: np.ndarray | None = None) -> CameraFrame:
+    seg = np.zeros((H, W), int) if seg is None else seg
+    rgb = np.full((H, W, 3), 128, np.uint8) if rgb is None else rgb
+    return CameraFrame(depth, seg, K, E, rgb)
+
+
+def test_class_table_orders_background_objects_receptacles():
+    assert CLASS_NAMES[0] == "background" and N_CLASSES == len(set(CLASS_NAMES))
+    assert class_kind(APPLE) == "object"
+    assert class_kind(class_index("receptacle", "fridge")) == "receptacle"
+    assert class_index("wall", "wall") == 0 and class_index("object", "no_such_thing") == 0
+    table = {3: SimpleNamespace(kind="object", id="apple_0", category="apple", room="k"),
+             4: SimpleNamespace(kind="wall", id="w", category="wall", room="k")}
+    seg = np.array([[0, 3], [4, 9]])
+    assert label_map(seg, table).tolist() == [[0, APPLE], [0, 0]]
+
+
+def test_two_objects_of_one_category_are_two_instances():
+    depth = np.full((H, W), 3.0)
+    classes = np.zeros((H, W), int)
+    classes[30:36, 10:16] = APPLE  # two apples 2 m away, ~0.6 m apart
+    classes[30:36, 40:46] = APPLE
+    depth[classes == APPLE] = 2.0
+    dets = split_instances(frame(depth), classes, PerceptionConfig(mode="learned"))
+    assert [(d.kind, d.label) for d in dets] == [("object", "apple")] * 2
+    xs = sorted(float(d.points[:, 0].mean()) for d in dets)
+    assert xs[1] - xs[0] > 0.5
+
+
+def test_touching_masks_at_different_depths_are_split():
+    depth = np.full((H, W), 4.0)
+    classes = np.zeros((H, W), int)
+    classes[30:36, 20:32] = APPLE
+    depth[30:36, 20:26] = 1.5  # one in front, one 1 m behind it, adjacent in the image
+    depth[30:36, 26:32] = 2.5
+    dets = split_instances(frame(depth), classes, PerceptionConfig(mode="learned"))
+    assert len(dets) == 2
+
+
+@pytest.fixture(scope="module")
+def weights(tmp_path_factory):
+    torch.manual_seed(0)
+    net = SegNet(4)
+    net.eval()
+    path = tmp_path_factory.mktemp("w") / "segnet.pt"
+    save_weights(net, path, {})
+    return path
+
+
+def test_learned_labels_come_from_the_network_not_the_segment_table(weights):
+    rng = np.random.default_rng(0)
+    depth = rng.uniform(1.0, 3.0, (H, W))
+    rgb = rng.integers(0, 255, (H, W, 3)).astype(np.uint8)
+    seg = np.zeros((H, W), int)
+    seg[20:40, 20:40] = 5
+    f = frame(depth, seg, rgb)
+    cfg = PerceptionConfig(mode="learned", weights=str(weights), min_pixels=1)
+    right = {5: SimpleNamespace(kind="object", id="cup_0", category="cup", room="k")}
+    wrong = {5: SimpleNamespace(kind="receptacle", id="fridge_0", category="fridge", room="k")}
+    a, b, c = detect(f, right, cfg), detect(f, wrong, cfg), detect(f, {}, cfg)
+    assert a, "the random network labels some pixels"
+    key = [(d.kind, d.label, d.pixels) for d in a]
+    assert key == [(d.kind, d.label, d.pixels) for d in b] == [(d.kind, d.label, d.pixels) for d in c]
+    net_classes = segment(load_segnet(weights), f).classes
+    assert {d.label for d in a} <= {CLASS_NAMES[k] for k in np.unique(net_classes)}
+    assert all(d.instance_id == "" for d in a)
+
+
+def test_class_weights_favour_rare_classes():
+    label = np.zeros(10000, np.uint8)
+    label[:10] = APPLE
+    label[10:2000] = class_index("receptacle", "fridge")
+    w = class_weights(label, max_weight=1e9)
+    assert w[APPLE] > w[class_index("receptacle", "fridge")] > w[0]
+
+
+def det(label: str, center, kind: str = "object", n: int = 30, half: float = 0.03) -> Detection:
+    rng = np.random.default_rng(abs(hash((label, tuple(center)))) % 2**32)
+    pts = np.asarray(center) + rng.uniform(-half, half, (n, 3))
+    return Detection(kind, "", label, "", n, points=pts, viewpoint=(0.0, 0.0, 1.0))
+
+
+def test_memory_associates_views_by_label_and_place():
+    mem = LearnedMemory(PerceptionConfig(mode="learned"))
+    mem.add([det("apple", (1, 0, 0.5)), det("apple", (1.5, 0, 0.5))])  # two apples in one frame
+    mem.add([det("apple", (1.01, 0, 0.5)), det("apple", (1.49, 0, 0.5))])  # seen again
+    objs = mem.objects()
+    assert [o.label for o in objs] == ["apple", "apple"]
+    assert sorted(o.n_views for o in objs) == [2, 2]
+    mem.add([det("mug", (3, 0, 0.5))])
+    assert len(mem.objects()) == 3
+
+
+def test_grounding_merges_tracks_of_one_object_and_votes_their_label():
+    def grounder(kind, box: Box3D):
+        return ("apple_7", "") if abs(box.center[0] - 1.0) < 0.2 else None
+
+    mem = LearnedMemory(PerceptionConfig(mode="learned"), grounder=grounder)
+    mem.add([det("apple", (1, 0, 0.5))])
+    mem.add([det("apple", (1, 0, 0.5))])
+    mem.add([det("orange", (1.02, 0, 0.5))])  # one view labelled wrongly: its own track
+    mem.add([det("apple", (5, 0, 0.5))])  # nothing there: a false detection
+    objs = mem.objects()
+    assert [(o.object_id, o.label, o.n_views) for o in objs] == [("apple_7", "apple", 3)]
+    assert mem.ungrounded["object"] == 1
+    assert mem.seen("object") == {"apple_7"}
+    mem.forget("object", "apple_7")
+    assert mem.objects() == ()
+
+
+def test_receptacle_views_from_two_sides_fuse():
+    mem = LearnedMemory(PerceptionConfig(mode="learned"))
+    mem.add([det("fridge", (2.0, 0, 0.8), "receptacle", 200, 0.3)])
+    mem.add([det("fridge", (2.5, 0, 0.8), "receptacle", 200, 0.3)])
+    recs = mem.receptacles()
+    assert len(recs) == 1 and recs[0].category == "fridge"
