@@ -99,6 +99,8 @@ def method_names() -> list[str]:
 register(Method("ours", "rgbd", "uodm", "dsg-cql",
                 "the paper's planner: rgbd perception, UODM search, CEM buffers, DSG-CQL"))
 register(Method("ours-gt", "gt", "uodm", "dsg-cql", "ours with ground-truth perception"))
+register(Method("ours-learned", "learned", "uodm", "dsg-cql",
+                "ours with labels and instances from the learned segmenter (no simulator segmentation)"))
 register(Method("ours-rs", "rgbd", "random", "dsg-cql", "ours with uniformly random receptacle search"))
 register(Method("ours-ge", "rgbd", "coverage", "dsg-cql",
                 "ours with coverage exploration instead of UODM; never opens a receptacle"))

@@ -73,6 +73,8 @@ class PerceptionConfig:
     """Seed of the noise generator."""
     weights: str = ""
     """learned mode: the segmenter's weights file ('' = the shipped ones)."""
+    min_confidence: float = 0.4
+    """learned mode: pixels whose class has a lower softmax probability count as background."""
     instance_eps_m: float = 0.05
     """learned mode: DBSCAN radius splitting one class's pixels into instances."""
     object_gap_m: float = 0.03
@@ -166,15 +168,23 @@ def detect(frame: CameraFrame, segment_table: Mapping[int, SegmentLabel], config
     return out
 
 
-def split_instances(frame: CameraFrame, classes: np.ndarray, config: PerceptionConfig) -> list[Detection]:
+def split_instances(frame: CameraFrame, classes: np.ndarray, config: PerceptionConfig,
+                    confidence: np.ndarray | None = None) -> list[Detection]:
     """Detections from a per-pixel class map: each class's pixels (with a depth return within
-    ``max_depth_m``) back-projected and split by DBSCAN (radius ``instance_eps_m``) into
-    instances of at least ``min_pixels`` points; ``instance_id`` and ``room`` stay empty."""
+    ``max_depth_m`` and, given ``confidence``, at least ``min_confidence``) in connected
+    image regions of at least ``min_pixels`` pixels, back-projected and split by DBSCAN
+    (radius ``instance_eps_m``, or three pixel spacings at the mask's median depth where that
+    is more) into instances of at least ``min_pixels`` points; ``instance_id`` and ``room``
+    stay empty."""
+    from scipy import ndimage
+
     from .classes import BACKGROUND, CLASS_NAMES, class_kind
     from .dbscan import dbscan_labels
 
     viewpoint = tuple(float(v) for v in frame.camera_position)
     valid = (frame.depth_m > 0) & (frame.depth_m <= config.max_depth_m)
+    if confidence is not None:
+        valid &= confidence >= config.min_confidence
     out: list[Detection] = []
     for k in np.unique(classes[valid]).tolist():
         if k == BACKGROUND:
@@ -183,10 +193,16 @@ def split_instances(frame: CameraFrame, classes: np.ndarray, config: PerceptionC
         if kind == "background":
             continue
         mask = valid & (classes == k)
+        regions, n = ndimage.label(mask)
+        if n > 1:  # specks smaller than an instance are left out before clustering
+            sizes = np.bincount(regions.reshape(-1), minlength=n + 1)
+            mask &= (sizes >= config.min_pixels)[regions]
         if int(mask.sum()) < config.min_pixels:
             continue
         pts = backproject(frame, mask)
-        lab = dbscan_labels(pts, config.instance_eps_m, 3)
+        # neighbouring pixels lie z / f apart: far masks get a radius that still joins them
+        spacing = float(np.median(frame.depth_m[mask])) / float(frame.intrinsic[0, 0])
+        lab = dbscan_labels(pts, max(config.instance_eps_m, 3.0 * spacing), 3)
         for c in np.unique(lab[lab >= 0]).tolist():
             sel = pts[lab == c]
             if len(sel) >= config.min_pixels:
@@ -200,4 +216,5 @@ def detect_learned(frame: CameraFrame, config: PerceptionConfig) -> list[Detecti
     from .segnet import load_segnet, segment
 
     net = load_segnet(config.weights or None)
-    return split_instances(frame, segment(net, frame).classes, config)
+    seg = segment(net, frame)
+    return split_instances(frame, seg.classes, config, seg.confidence)

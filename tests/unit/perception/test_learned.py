@@ -85,7 +85,7 @@ def test_learned_labels_come_from_the_network_not_the_segment_table(weights):
     seg = np.zeros((H, W), int)
     seg[20:40, 20:40] = 5
     f = frame(depth, seg, rgb)
-    cfg = PerceptionConfig(mode="learned", weights=str(weights), min_pixels=1)
+    cfg = PerceptionConfig(mode="learned", weights=str(weights), min_pixels=1, min_confidence=0.0)
     right = {5: SimpleNamespace(kind="object", id="cup_0", category="cup", room="k")}
     wrong = {5: SimpleNamespace(kind="receptacle", id="fridge_0", category="fridge", room="k")}
     a, b, c = detect(f, right, cfg), detect(f, wrong, cfg), detect(f, {}, cfg)
@@ -145,3 +145,13 @@ def test_receptacle_views_from_two_sides_fuse():
     mem.add([det("fridge", (2.5, 0, 0.8), "receptacle", 200, 0.3)])
     recs = mem.receptacles()
     assert len(recs) == 1 and recs[0].category == "fridge"
+
+
+def test_shipped_weights_load_and_fit_the_budget():
+    from mopor_maniskill.perception.segnet import SHIPPED_WEIGHTS
+
+    assert SHIPPED_WEIGHTS.is_file() and SHIPPED_WEIGHTS.stat().st_size <= 20 * 2**20
+    net = load_segnet()
+    assert net.n_classes == N_CLASSES
+    f = frame(np.full((H, W), 2.0))
+    assert segment(net, f).classes.shape == (H, W)
