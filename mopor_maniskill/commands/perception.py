@@ -168,12 +168,16 @@ class EvalArgs:
     """An instance is found when predicted pixels of its class cover this fraction of it."""
     frames: int = 0
     """Use at most this many frames per folder (0: all)."""
+    min_confidence: float = 0.4
+    """Pixels whose class has a lower softmax probability count as background (learned
+    perception's PerceptionConfig.min_confidence)."""
 
 
 def _eval(args: EvalArgs) -> int:
     from mopor_maniskill.perception.segnet_eval import evaluate_folders
 
-    evaluate_folders(args.data, args.weights, args.out, args.min_pixels, args.cover, args.frames)
+    evaluate_folders(args.data, args.weights, args.out, args.min_pixels, args.cover, args.frames,
+                     args.min_confidence)
     return 0
 
 

@@ -78,9 +78,10 @@ class SegScores:
         return out
 
 
-def _predict(net: SegNet, rgb: np.ndarray, depth: np.ndarray) -> np.ndarray:
+def _predict(net: SegNet, rgb: np.ndarray, depth: np.ndarray, min_confidence: float = 0.0) -> np.ndarray:
     with torch.inference_mode():
-        return net(frame_input(rgb, depth.astype(np.float32))).argmax(1)[0].numpy()
+        conf, cls = torch.softmax(net(frame_input(rgb, depth.astype(np.float32))), 1)[0].max(0)
+    return torch.where(conf >= min_confidence, cls, 0).numpy()
 
 
 def score_frames(pred: np.ndarray, label: np.ndarray, instance: np.ndarray, scores: SegScores,
@@ -123,8 +124,10 @@ def _frame_time_s(net: SegNet, rgb: np.ndarray, depth: np.ndarray, repeats: int 
 
 
 def evaluate_folders(folders: Sequence[Path], weights: Path | None, out: Path, min_pixels: Sequence[int],
-                     cover: float, max_frames: int = 0, log=print) -> list[dict]:
-    """Score every folder of held-out frames; print a table, write the per-category CSV."""
+                     cover: float, max_frames: int = 0, min_confidence: float = 0.0, log=print) -> list[dict]:
+    """Score every folder of held-out frames; print a table, write the per-category CSV.
+    Pixels whose class has a softmax probability below ``min_confidence`` count as background
+    (as in learned perception)."""
     torch.set_num_threads(1)
     net = load_segnet(weights)
     rows: list[dict] = []
@@ -141,7 +144,7 @@ def evaluate_folders(folders: Sequence[Path], weights: Path | None, out: Path, m
                 if max_frames and n >= max_frames:
                     break
                 t = time.perf_counter()
-                pred = _predict(net, rgb[i], depth[i])
+                pred = _predict(net, rgb[i], depth[i], min_confidence)
                 t_pred += time.perf_counter() - t
                 for s in sets:
                     score_frames(pred, label[i], inst[i], s, cover)
@@ -157,6 +160,7 @@ def evaluate_folders(folders: Sequence[Path], weights: Path | None, out: Path, m
                 f"mIoU {s.mean_iou('receptacle'):.3f}")
             iou = s.iou()
             base = {"data": str(folder), "px": side, "frames": n, "min_pixels": s.min_pixels, "cover": cover,
+                    "min_confidence": min_confidence,
                     "frame_ms": round(frame_s * 1000, 1)}
             for kind in ("object", "receptacle"):
                 p = s.pooled(kind)
