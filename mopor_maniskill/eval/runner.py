@@ -111,7 +111,7 @@ class EpisodeRunner:
             mode=self.method.perception, seed=self.seed,
             miss_rate=self.config.miss_rate if noisy else 0.0,
             confusion_rate=self.config.confusion_rate if noisy else 0.0)
-        self.goal_perceiver = Perceiver(self.perception_config, truth,
+        self.goal_perceiver = Perceiver(self.perception_config, truth, env,
                                         floor=FloorEvidence() if self._perceived_maps else None)
         # the skills (the robot's controllers) drive on the spec's map; the agent plans on its own
         self.ctx = SkillContext(env, perceivers=[self.goal_perceiver], record_trajectory=True,
@@ -194,7 +194,7 @@ class EpisodeRunner:
         self.env.reset(options={"phase": "current"})
         self.ctx.last_obs = None
         self.ctx.trajectory.clear()
-        self.current_perceiver = Perceiver(self.perception_config, self.u.episode_spec)
+        self.current_perceiver = Perceiver(self.perception_config, self.u.episode_spec, self.env)
         self.ctx.perceivers = [self.current_perceiver]
         if isinstance(self.env, FrameRecorder):  # film the rearrangement phase
             self.env.active = True

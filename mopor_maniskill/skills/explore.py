@@ -238,7 +238,11 @@ def explore(ctx: SkillContext, spin_headings: int = 8, open_containers: bool = T
         planner = CoveragePlanner(ctx, ctx.coverage, coverage)
 
     def boxes():
-        return ctx.perceivers[0].memory.rough_boxes() if ctx.perceivers else []
+        if not ctx.perceivers:
+            return []
+        memory = ctx.perceivers[0].memory
+        rough = getattr(memory, "rough_boxes", None)  # a learned memory has only its fused entries
+        return rough() if rough is not None else [e.box for e in memory.objects()]
 
     def complete(rec, surface_ids, geodesics=None):
         if planner is not None and surface_ids:
