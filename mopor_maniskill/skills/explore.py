@@ -4,9 +4,11 @@ The agent spins at the centre of each room (``spin_headings`` views), then visit
 receptacles in greedy nearest-first order: it stands in front of each and looks; articulated
 ones are opened one group at a time (all doors of a cabinet together, each drawer alone),
 looked into (behind doors from the front and from each side) and closed, then their open top
-is looked at from diagonally beyond the front corners. Every processed view feeds the
-context's perceivers, whose memories then hold ``O`` and ``R``. Viewpoints come from the
-episode's rooms and furniture poses (the map), not from the objects.
+is looked at from diagonally beyond the front corners. Coverage decides the rest: a
+receptacle's fixed looks end once its surfaces are covered, and completion looks
+(:mod:`.view_planning`) cover what they left. Every processed view feeds the context's
+perceivers, whose memories then hold ``O`` and ``R``. Viewpoints come from the episode's rooms
+and furniture poses (the map), not from the objects.
 """
 
 from __future__ import annotations

@@ -6,13 +6,14 @@ the stand far enough out is taken by an island, a spot behind a tall object, the
 long counter. After a receptacle's fixed looks, :meth:`CoveragePlanner.looks` asks the phase's
 :class:`~.coverage.SurfaceCoverage` (every view so far, occlusion by the rendered depth included)
 which sample points of its surfaces are still not seen at the pixel density a *probe* object
-needs (a small object of the catalog, :attr:`CoverageConfig.probe_size`), leaving out the spots
-under objects already perceived. For each reachable stand on a ring around the receptacle it
-predicts by ray casting (the furniture's geometry, the perceived objects' boxes as occluders:
-:func:`mopor_maniskill.core.visibility.points_in_view`) how many of those points a look from
-there would cover, and drives to the best stand per metre of detour; it stops when nothing is
-left uncovered, no stand covers at least :attr:`CoverageConfig.min_gain_points`, or after
-:attr:`CoverageConfig.max_looks` looks. A look that adds no unseen surface is never planned.
+needs (:attr:`CoverageConfig.probe_sizes`, smallest first), leaving out the spots under objects
+already perceived. For each reachable stand on a ring around the receptacle it predicts by ray
+casting (the furniture's geometry, its open door panels and the perceived objects' boxes as
+occluders: :func:`mopor_maniskill.core.visibility.points_in_view`) how many of those points a
+look from there would cover, and drives to the best stand per metre of detour; it stops when
+nothing is left uncovered, no stand covers enough (:attr:`CoverageConfig.min_gain_points`,
+:attr:`CoverageConfig.min_gain_fraction`) for any probe, or after :attr:`CoverageConfig.max_looks`
+looks. A look that adds no unseen surface is never planned.
 """
 
 from __future__ import annotations
