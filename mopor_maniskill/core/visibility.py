@@ -30,7 +30,7 @@ from .object_catalog import object_category
 from .receptacle_catalog import receptacle_category
 from .walls import wall_segments
 
-__all__ = ["OPEN_LOOK_DISTANCES_M", "ObjectVisibility", "VisibilityConfig", "object_box", "object_sample_points",
+__all__ = ["OPEN_LOOK_DISTANCES_M", "ObjectVisibility", "VisibilityConfig", "estimated_pixels", "object_box", "object_sample_points",
            "object_visibility", "open_view_pixels", "points_in_view", "scene_boxes"]
 
 Label = Literal["visible", "hidden", "ambiguous"]
@@ -109,6 +109,14 @@ def scene_boxes(spec: EpisodeSpec, opened: str | None = None) -> np.ndarray:
                 wx, wy = rec.pose.transform(p.center[0], p.center[1])
                 boxes.append(_aabb((wx, wy, p.center[2]), p.half, rec.pose.yaw))
     return np.asarray(boxes, dtype=np.float64)
+
+
+def estimated_pixels(size, fraction: float, distance_m: float, cfg: VisibilityConfig) -> float:
+    """Estimated visible area (pixels at ``cfg``'s resolution) of an object of extents ``size``
+    of which ``fraction`` of the surface samples are seen from ``distance_m``."""
+    f = (cfg.height / 2) / math.tan(CAMERA_FOV_RAD / 2)
+    extent = float(np.sqrt(size[0] * size[2] + size[1] * size[2]) / 1.4)
+    return fraction * (f * extent / max(distance_m, 1e-3)) ** 2
 
 
 def _sample_shape(o: ObjectSpec, pl: Placement, n: int = 5, shrink: float = 0.9) -> np.ndarray:
@@ -195,7 +203,6 @@ def object_visibility(spec: EpisodeSpec, phase: Literal["current", "goal"] = "cu
     placements = {o.id: (o.current if phase == "current" else o.goal) for o in spec.objects}
     outer = {o.id: _object_boxes(o, placements[o.id], inner=False) for o in spec.objects}
     inner = {o.id: _object_boxes(o, placements[o.id], inner=True) for o in spec.objects}
-    f = (cfg.height / 2) / math.tan(CAMERA_FOV_RAD / 2)
     out = {}
     for o in spec.objects:
         pl = placements[o.id]
@@ -210,8 +217,7 @@ def object_visibility(spec: EpisodeSpec, phase: Literal["current", "goal"] = "cu
             seen[np.flatnonzero(ok)[~blocked]] = True
         frac = float(seen.mean())
         dist = float(np.linalg.norm(np.array(pl.position) - cam_pos))
-        size = float(np.sqrt(o.size[0] * o.size[2] + o.size[1] * o.size[2]) / 1.4)
-        est_px = frac * (f * size / max(dist, 1e-3)) ** 2
+        est_px = estimated_pixels(o.size, frac, dist, cfg)
         if frac >= cfg.min_fraction and est_px >= cfg.min_pixels:
             out[o.id] = ObjectVisibility(o.id, "visible", frac, est_px)
             continue
@@ -245,8 +251,6 @@ def open_view_pixels(rec: ReceptacleSpec, xyz, size, static_opened: np.ndarray,
     sample points are seen from every stand point: such a place cannot be checked by looking."""
     box = _aabb(tuple(xyz), (size[0] / 2 * 0.9, size[1] / 2 * 0.9, size[2] / 2 * 0.9), rec.pose.yaw)
     pts = _box_face_points(box, 5, include_bottom=False)
-    f = (cfg.height / 2) / math.tan(CAMERA_FOV_RAD / 2)
-    extent = float(np.sqrt(size[0] * size[2] + size[1] * size[2]) / 1.4)
     best = 0.0
     for d in distances:
         bx, by = rec.pose.transform(0.0, -(rec.size[1] / 2 + d))
@@ -261,7 +265,7 @@ def open_view_pixels(rec: ReceptacleSpec, xyz, size, static_opened: np.ndarray,
         if frac < cfg.min_fraction:
             continue
         dist = float(np.linalg.norm(np.asarray(xyz, dtype=float) - cam_pos))
-        best = max(best, frac * (f * extent / max(dist, 1e-3)) ** 2)
+        best = max(best, estimated_pixels(size, frac, dist, cfg))
     return best
 
 

@@ -121,10 +121,10 @@ def observable_from_stands(spec: EpisodeSpec, object_id: str, geodesics, width: 
     the goal state: its receptacle open, the furniture and every other object occluding."""
     import math
 
-    from mopor_maniskill.core.agent_model import CAMERA_FOV_RAD
     from mopor_maniskill.core.episode import Pose2D
     from mopor_maniskill.core.visibility import (
         VisibilityConfig,
+        estimated_pixels,
         object_box,
         object_sample_points,
         points_in_view,
@@ -138,8 +138,6 @@ def observable_from_stands(spec: EpisodeSpec, object_id: str, geodesics, width: 
     occ = np.concatenate([scene_boxes(spec, opened=rec.id if rec.articulated else None),
                           np.array([object_box(x, x.goal) for x in spec.objects if x.id != object_id]).reshape(-1, 6)])
     cfg = VisibilityConfig(width=width, height=width)
-    f = (width / 2) / math.tan(CAMERA_FOV_RAD / 2)
-    extent = float(np.sqrt(o.size[0] * o.size[2] + o.size[1] * o.size[2]) / 1.4)
     for stand in candidate_stands(rec, CoverageConfig(), front_only=rec.articulated):
         app = geodesics.approach(stand, max_snap_m=0.15)
         if not app.ok:
@@ -148,7 +146,7 @@ def observable_from_stands(spec: EpisodeSpec, object_id: str, geodesics, width: 
         seen, rays = points_in_view(pts, pose, occ, cfg)
         frac = float(seen.mean())
         dist = float(np.linalg.norm(rays.mean(axis=0)))
-        if frac >= cfg.min_fraction and frac * (f * extent / max(dist, 1e-3)) ** 2 >= cfg.min_pixels:
+        if frac >= cfg.min_fraction and estimated_pixels(o.size, frac, dist, cfg) >= cfg.min_pixels:
             return True
     return False
 

@@ -11,19 +11,10 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-import numpy as np
-
-from mopor_maniskill.core.boxes import Box3D, BoxArray
+from mopor_maniskill.core.boxes import Box3D, BoxArray, boxes_overlap_matrix
 from mopor_maniskill.core.world_model import ObjectEntry, WorldModel
 
-__all__ = ["Strangers", "boxes_overlap"]
-
-
-def boxes_overlap(a: Box3D, b: Box3D, margin_m: float = 0.0) -> bool:
-    """Whether the axis-aligned boxes enclosing ``a`` and ``b`` overlap (``margin_m`` of play)."""
-    arr = BoxArray.from_boxes([a, b]).aabb()
-    lo, hi = arr.center - arr.half, arr.center + arr.half
-    return bool(np.all(np.minimum(hi[0], hi[1]) - np.maximum(lo[0], lo[1]) > margin_m))
+__all__ = ["Strangers"]
 
 
 class Strangers:
@@ -52,10 +43,13 @@ class Strangers:
         """The first stranger (by id) not moved yet whose box overlaps the goal of an object of
         ``wm`` that is not done, or None."""
         goals = [o.goal.box for o in wm.objects if o.status != "done"]
+        if not goals:
+            return None
+        goal_arr = BoxArray.from_boxes(goals)
         for sid in sorted(self.seen):
             if sid in self.cleared:
                 continue
-            box = self.seen[sid].box
-            if any(boxes_overlap(box, g, 0.005) for g in goals):
+            box = BoxArray.from_boxes([self.seen[sid].box])
+            if boxes_overlap_matrix(box, goal_arr, tol_m=0.005, mode="aabb").any():
                 return sid
         return None

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from mopor_maniskill.core.boxes import Box3D
+from mopor_maniskill.core.boxes import Box3D, BoxArray, boxes_overlap_matrix
 from mopor_maniskill.core.world_model import ObjectEntry, WorldModel
-from mopor_maniskill.eval.strangers import Strangers, boxes_overlap
+from mopor_maniskill.eval.strangers import Strangers
 
 
 def _entry(oid, xyz, size=(0.1, 0.1, 0.1)):
@@ -14,6 +14,12 @@ def _entry(oid, xyz, size=(0.1, 0.1, 0.1)):
 def _wm():
     goals = (_entry("mug_0", (1.0, 1.0, 0.8)), _entry("book_0", (3.0, 1.0, 0.8)))
     return WorldModel.from_goal_state((0.0, 0.0, 0.0), goals, ())
+
+
+def boxes_overlap(a, b):
+    """The overlap test :meth:`Strangers.blocking` uses (axis-aligned, 5 mm of play)."""
+    return bool(boxes_overlap_matrix(BoxArray.from_boxes([a]), BoxArray.from_boxes([b]), tol_m=0.005,
+                                     mode="aabb")[0, 0])
 
 
 def test_boxes_overlap_needs_overlap_on_every_axis():
