@@ -45,7 +45,8 @@ from mopor_maniskill.eval.searchers import make_searcher
 from mopor_maniskill.eval.summary import git_sha, now
 from mopor_maniskill.eval.task import EvalConfig, EvalTask, config_hash
 from mopor_maniskill.notebook_helpers import camera_images
-from mopor_maniskill.tasks.envs.env_kwargs import ASSET_TIERS
+from mopor_maniskill.tasks.assets.real import MissingRealAssetsError
+from mopor_maniskill.tasks.envs.env_kwargs import ASSET_TIERS, require_asset_tier
 from mopor_maniskill.viz import color_segmentation, colorize_depth, save_steps, save_topdown
 
 __all__ = ["DemoArgs", "DemoArgsError", "check_demo_args", "main", "run_demo"]
@@ -115,6 +116,10 @@ def check_demo_args(args: DemoArgs) -> None:
             raise DemoArgsError(option, value, f"it must be >= {least}")
     if args.asset_tier not in ASSET_TIERS:
         raise DemoArgsError("asset_tier", args.asset_tier, f"one of {', '.join(ASSET_TIERS)}")
+    try:
+        require_asset_tier(args.asset_tier)
+    except MissingRealAssetsError as exc:
+        raise DemoArgsError("asset_tier", args.asset_tier, str(exc)) from None
     check_output_dir(args.out, "--out")
 
 

@@ -59,14 +59,17 @@ class EvalArgs:
     """Ray cluster address (e.g. 'auto'); default: a local Ray runtime with --workers CPUs."""
     resume: bool = False
     """Continue a run in --out: skip every (episode, method) already in episodes.csv. The
-    settings that change a row's numbers (--seed, --camera, --navigation, --maps, --miss-rate, --confusion-rate)
-    must be the run's own; methods, splits and episodes may be added."""
+    settings that change a row's numbers (--seed, --camera, --asset-tier, --navigation, --maps, --miss-rate,
+    --confusion-rate) must be the run's own; methods, splits and episodes may be added."""
     shard: str = "0/1"
     """Run part i of n of the task list ('i/n', 0-based); merge parts with `mopor eval merge`."""
     video: bool = False
     """Also write egocentric and top-down mp4s per episode and method under OUT/videos."""
     camera: int = 128
     """Egocentric camera width and height (pixels)."""
+    asset_tier: str = EvalConfig.asset_tier
+    """'primitive' (boxes and cylinders) or 'real' (Sweet Home 3D furniture and YCB scans as
+    visuals, the same collision boxes; see ASSETS.md)."""
     navigation: str = EvalConfig.navigation
     """How the skills move the base: 'physical' or 'kinematic' (docs/design.md, "Simulation cost")."""
     maps: str = EvalConfig.maps
@@ -100,7 +103,7 @@ def _eval(argv: list[str]) -> int:
     except ValueError as exc:
         print(f"mopor eval: --shard: {exc}", file=sys.stderr)
         return 2
-    cfg = EvalConfig(camera=args.camera, miss_rate=args.miss_rate, confusion_rate=args.confusion_rate,
+    cfg = EvalConfig(camera=args.camera, asset_tier=args.asset_tier, miss_rate=args.miss_rate, confusion_rate=args.confusion_rate,
                      navigation=args.navigation, maps=args.maps,
                      video_dir=str(args.out / "videos") if args.video else "")
     run = EvalRun(tuple(args.methods), tuple(args.split), args.episodes, args.seed, args.out, cfg,

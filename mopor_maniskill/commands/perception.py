@@ -75,7 +75,9 @@ def make_data(args: DataArgs) -> list[Path]:
     import mopor_maniskill.tasks  # noqa: F401  (registers MoPOR-Rearrange-v1)
     from mopor_maniskill.benchmark.generator import generate_episode
     from mopor_maniskill.skills.labelled_views import ViewPlan, episode_frames
+    from mopor_maniskill.tasks.envs.env_kwargs import require_asset_tier
 
+    require_asset_tier(args.asset_tier)  # before any file: an unknown tier or missing real sources
     torch.set_num_threads(1)
     check_output_dir(args.out)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -110,7 +112,14 @@ def make_data(args: DataArgs) -> list[Path]:
 
 
 def _data(args: DataArgs) -> int:
-    make_data(args)
+    from mopor_maniskill.core.asset_tiers import AssetTierError
+    from mopor_maniskill.tasks.assets.real import MissingRealAssetsError
+
+    try:
+        make_data(args)
+    except (AssetTierError, MissingRealAssetsError) as exc:
+        print(f"mopor perception data: {exc}", file=sys.stderr)
+        return 2
     return 0
 
 

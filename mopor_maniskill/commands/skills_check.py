@@ -12,6 +12,7 @@ is ``skills success=<rate> episode_success=<rate> s_per_episode=<s>``.
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 from collections import Counter
@@ -25,15 +26,19 @@ import tyro
 
 import mopor_maniskill.tasks  # noqa: F401  (registers the env)
 from mopor_maniskill.benchmark.generator import generate_episode
+from mopor_maniskill.core.asset_tiers import AssetTierError
 from mopor_maniskill.core.default_episode import default_episode
 from mopor_maniskill.perception import PerceptionConfig, compare_entries
 from mopor_maniskill.skills.explore import explore
 from mopor_maniskill.skills.primitives import Perceiver, SkillContext
 from mopor_maniskill.skills.tidy import scripted_tidy
+from mopor_maniskill.tasks.assets.real import MissingRealAssetsError
+from mopor_maniskill.tasks.envs.env_kwargs import require_asset_tier
 
-USAGE = ("usage: mopor skills check [--split S] [--episodes N] [--seed S] ...\n"
-         "       mopor skills perception [--split S] [--episodes N] [--seed S] [--miss-rate P] ...\n"
-         "       mopor skills recall [--splits S ...] [--episodes N] [--seed S] [--method M] [--workers W] --out DIR\n"
+USAGE = ("usage: mopor skills check [--split S] [--episodes N] [--seed S] [--asset-tier T] ...\n"
+         "       mopor skills perception [--split S] [--episodes N] [--seed S] [--miss-rate P] [--asset-tier T] ...\n"
+         "       mopor skills recall [--splits S ...] [--episodes N] [--seed S] [--method M] [--workers W]"
+         " [--asset-tier T] --out DIR\n"
          "subcommands: check (scripted tidy), perception (goal-state exploration: rgbd against gt),\n"
          "             recall (goal-state exploration: which objects a method's perception finds, by size and place)")
 
@@ -52,6 +57,8 @@ class CheckArgs:
     """When the generator fails for an index, use default_episode(seed + index) instead (reported)."""
     camera: int = 128
     """Egocentric camera width and height (pixels)."""
+    asset_tier: str = "primitive"
+    """'primitive' or 'real' (Sweet Home 3D furniture and YCB scans as visuals; ASSETS.md)."""
     verbose: bool = False
     """Print every failed skill call."""
 
@@ -78,7 +85,8 @@ def check(args: CheckArgs) -> int:
             print(f"episode {i}: generator failed ({str(exc)[:120]}); using {source}")
         if env is None:
             env = gym.make("MoPOR-Rearrange-v1", episode=spec.to_dict(), obs_mode="rgb+depth+segmentation",
-                           control_mode="pd_base_pos", camera_width=args.camera, camera_height=args.camera)
+                           control_mode="pd_base_pos", camera_width=args.camera, camera_height=args.camera,
+                           asset_tier=args.asset_tier)
             env.reset()
         else:
             env.reset(options={"episode": spec.to_dict()})
@@ -134,6 +142,8 @@ class PerceptionArgs:
     """Label confusion rate of the noisy rgbd pipeline (per instance and view)."""
     camera: int = 128
     """Egocentric camera width and height (pixels)."""
+    asset_tier: str = "primitive"
+    """'primitive' or 'real' (Sweet Home 3D furniture and YCB scans as visuals; ASSETS.md)."""
 
 
 def perception(args: PerceptionArgs) -> int:
@@ -153,7 +163,8 @@ def perception(args: PerceptionArgs) -> int:
             source = f"default_episode({args.seed + i})"
         if env is None:
             env = gym.make("MoPOR-Rearrange-v1", episode=spec.to_dict(), obs_mode="rgb+depth+segmentation",
-                           control_mode="pd_base_pos", camera_width=args.camera, camera_height=args.camera)
+                           control_mode="pd_base_pos", camera_width=args.camera, camera_height=args.camera,
+                           asset_tier=args.asset_tier)
         env.reset(options={"episode": spec.to_dict(), "phase": "goal"})
         gt = Perceiver(PerceptionConfig(mode="gt"), spec)
         pipes = {"rgbd": Perceiver(PerceptionConfig(mode="rgbd", seed=i), spec),
@@ -205,13 +216,15 @@ class RecallArgs:
     """Worker processes (one env each)."""
     camera: int = 128
     """Egocentric camera width and height (pixels)."""
+    asset_tier: str = "primitive"
+    """'primitive' or 'real' (Sweet Home 3D furniture and YCB scans as visuals; ASSETS.md)."""
     resume: bool = False
     """Keep the rows already in ``out`` and run only the missing episodes."""
 
 
 def _recall_task(job):
     """One episode of ``mopor skills recall`` (a worker process): (EpisodeRecall, rows) or an error."""
-    split, seed, index, method, camera = job
+    split, seed, index, method, camera, asset_tier = job
     from mopor_maniskill.eval.config import EvalConfig
     from mopor_maniskill.eval.episode_task import make_env
     from mopor_maniskill.eval.exploration_recall import explore_episode
@@ -221,7 +234,7 @@ def _recall_task(job):
         spec = generate_episode(split, seed, index)
     except Exception as exc:  # noqa: BLE001  (a split the generator cannot fill: reported, the rest run)
         return split, index, None, f"generator failed: {exc}"
-    config = EvalConfig(camera=camera)
+    config = EvalConfig(camera=camera, asset_tier=asset_tier)
     env = make_env(spec, config)
     try:
         return split, index, explore_episode(env, spec, method, seed, index, config), ""
@@ -244,14 +257,24 @@ def recall(args: RecallArgs) -> int:
 
     get_method(args.method)  # an unknown method fails here, before any episode runs
     out = Path(args.out)
+    ep_csv, obj_csv, settings_json = out / "episodes.csv", out / "objects.csv", out / "settings.json"
+    settings = {"seed": args.seed, "method": args.method, "camera": args.camera, "asset_tier": args.asset_tier}
+    if args.resume and settings_json.exists():
+        kept = json.loads(settings_json.read_text())
+        differ = [f"--{k.replace('_', '-')} {kept[k]} (this run: {v})" for k, v in settings.items()
+                  if k in kept and kept[k] != v]
+        if differ:
+            print(f"mopor skills recall: --resume: {out} holds rows made with other settings: "
+                  f"{'; '.join(differ)}", file=sys.stderr)
+            return 2
     out.mkdir(parents=True, exist_ok=True)
-    ep_csv, obj_csv = out / "episodes.csv", out / "objects.csv"
     if not args.resume:
         for f in (ep_csv, obj_csv):
             f.unlink(missing_ok=True)
+    settings_json.write_text(json.dumps(settings, indent=1) + "\n")
     done = {(e.split, e.index) for e in read_rows(ep_csv, EpisodeRecall)} if ep_csv.exists() else set()
-    jobs = [(s, args.seed, i, args.method, args.camera) for s in args.splits for i in range(args.episodes)
-            if (s, i) not in done]
+    jobs = [(s, args.seed, i, args.method, args.camera, args.asset_tier)
+            for s in args.splits for i in range(args.episodes) if (s, i) not in done]
     t0 = time.perf_counter()
     failed = 0
 
@@ -283,15 +306,21 @@ def recall(args: RecallArgs) -> int:
     return 0
 
 
+_SUBCOMMANDS = {"check": (CheckArgs, check), "perception": (PerceptionArgs, perception), "recall": (RecallArgs, recall)}
+
+
 def main(argv: list[str]) -> int:
     if not argv or argv[0] in ("-h", "--help"):
         print(USAGE)
         return 0
-    if argv[0] == "check":
-        return check(tyro.cli(CheckArgs, args=argv[1:], prog="mopor skills check"))
-    if argv[0] == "perception":
-        return perception(tyro.cli(PerceptionArgs, args=argv[1:], prog="mopor skills perception"))
-    if argv[0] == "recall":
-        return recall(tyro.cli(RecallArgs, args=argv[1:], prog="mopor skills recall"))
+    if argv[0] in _SUBCOMMANDS:
+        cls, run = _SUBCOMMANDS[argv[0]]
+        args = tyro.cli(cls, args=argv[1:], prog=f"mopor skills {argv[0]}")
+        try:  # before the first episode: every one of them would fail the same way
+            require_asset_tier(args.asset_tier)
+        except (AssetTierError, MissingRealAssetsError) as exc:
+            print(f"mopor skills {argv[0]}: {exc}", file=sys.stderr)
+            return 2
+        return run(args)
     print(f"mopor skills: unknown subcommand {argv[0]!r}\n{USAGE}", file=sys.stderr)
     return 2

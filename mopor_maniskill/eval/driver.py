@@ -25,6 +25,7 @@ from pathlib import Path
 
 from mopor_maniskill.benchmark.splits import get_split
 from mopor_maniskill.core.agent_episode import MAPS
+from mopor_maniskill.core.asset_tiers import AssetTierError, check_asset_tier
 from mopor_maniskill.core.status import EpisodeFailure, failure_codes
 from mopor_maniskill.skills.motion import NAVIGATION_MODES
 
@@ -52,7 +53,7 @@ INTERNAL_FAILURES: frozenset[str] = frozenset(
 """Failure codes that say the evaluation itself broke (an exception, an env that did not build,
 a dead worker), as opposed to a method's outcome (step limit, gave up, ...)."""
 
-_FLAGS = {"camera": "--camera", "miss_rate": "--miss-rate", "confusion_rate": "--confusion-rate",
+_FLAGS = {"camera": "--camera", "asset_tier": "--asset-tier", "miss_rate": "--miss-rate", "confusion_rate": "--confusion-rate",
           "navigation": "--navigation", "maps": "--maps"}
 """EvalConfig fields set by a ``mopor eval`` flag (named so in messages; others by field name)."""
 
@@ -126,6 +127,23 @@ def _check_names(flag: str, names: Sequence[str], check) -> None:
             raise EvalRunError(f"{flag}: {exc.args[0] if exc.args else exc}") from None
 
 
+def _check_asset_tier(tier: str) -> None:
+    """An unknown tier, or the real tier without its sources installed, stops the run before
+    any row: every episode would otherwise fail as ``env_failed``."""
+    try:
+        check_asset_tier(tier)
+    except AssetTierError as exc:
+        raise EvalRunError(str(exc)) from None
+    if tier == "real":  # loads the simulator; a primitive run's parent process does not
+        from mopor_maniskill.tasks.assets.real import MissingRealAssetsError
+        from mopor_maniskill.tasks.envs.env_kwargs import require_asset_tier
+
+        try:
+            require_asset_tier(tier)
+        except MissingRealAssetsError as exc:
+            raise EvalRunError(f"--asset-tier real: {exc}") from None
+
+
 def _check_numbers(run: EvalRun) -> None:
     if run.episodes < 1:
         raise EvalRunError(f"--episodes must be >= 1 (episodes 0 .. N-1 of each split), got {run.episodes}")
@@ -142,6 +160,7 @@ def _check_numbers(run: EvalRun) -> None:
         raise EvalRunError(f"--navigation must be one of {', '.join(NAVIGATION_MODES)}, got {cfg.navigation!r}")
     if cfg.maps not in MAPS:
         raise EvalRunError(f"--maps must be one of {', '.join(MAPS)}, got {cfg.maps!r}")
+    _check_asset_tier(cfg.asset_tier)
     for name in ("miss_rate", "confusion_rate"):
         v = getattr(cfg, name)
         if not 0.0 <= v <= 1.0:

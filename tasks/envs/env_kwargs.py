@@ -15,11 +15,12 @@ from mani_skill.agents.registration import REGISTERED_AGENTS
 from mani_skill.envs.sapien_env import BaseEnv
 from mani_skill.envs.utils.observations import ALL_VISUAL_TEXTURES
 
+from mopor_maniskill.core.asset_tiers import ASSET_TIERS, check_asset_tier
 from mopor_maniskill.core.object_catalog import OBJECT_CATEGORIES
 
 from ..agents.mobile_base import MoPORBase
+from ..assets.real import RealAssetLibrary
 
-ASSET_TIERS = ("primitive", "real")
 #: The largest ``n_objects``: the default episode draws each object category at most once.
 MAX_OBJECTS = len(OBJECT_CATEGORIES)
 #: ManiSkill's render modes (``BaseEnv.metadata``); gymnasium only warns about another one, and
@@ -30,7 +31,7 @@ CAMERA_CONFIG_KWARGS = ("sensor_configs", "human_render_camera_configs", "viewer
 #: Tokens a ``+``-joined obs mode may combine (``"rgb+normal"``, ``"rgb+depth+state"``).
 OBS_MODE_TOKENS = (*ALL_VISUAL_TEXTURES, "state", "state_dict")
 
-__all__ = ["ASSET_TIERS", "MAX_OBJECTS", "EnvKwargError", "EnvKwargs", "check_env_kwargs"]
+__all__ = ["ASSET_TIERS", "MAX_OBJECTS", "EnvKwargError", "EnvKwargs", "check_env_kwargs", "require_asset_tier"]
 
 
 class EnvKwargError(ValueError):
@@ -91,6 +92,16 @@ def _agent_class(robot_uids: Any) -> type | None:
     if isinstance(robot_uids, str) and robot_uids in REGISTERED_AGENTS:
         return REGISTERED_AGENTS[robot_uids].agent_cls
     return None
+
+
+def require_asset_tier(tier: Any, flag: str = "--asset-tier") -> None:
+    """What a command checks before it builds its first env: ``tier`` is known
+    (:class:`~mopor_maniskill.core.asset_tiers.AssetTierError`) and, for ``real``, its sources
+    are installed (:class:`~mopor_maniskill.tasks.assets.real.MissingRealAssetsError`, whose
+    message gives the install commands)."""
+    check_asset_tier(tier, flag)
+    if tier == "real":
+        RealAssetLibrary()
 
 
 def check_env_kwargs(*, layout_seed: Any, n_rooms: Any, n_objects: Any, asset_tier: Any,

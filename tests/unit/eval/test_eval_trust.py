@@ -79,6 +79,7 @@ BAD_ARGS = [  # (extra arguments, the flag the message must name)
     (["--shard", "2/2"], "--shard"),
     (["--backend", "dask"], "backend"),
     (["--maps", "oracle"], "--maps"),
+    (["--asset-tier", "fancy"], "--asset-tier"),
 ]
 
 
@@ -174,6 +175,7 @@ def test_run_eval_refuses_duplicate_or_no_methods_before_writing(tmp_path):
     (["--miss-rate", "0.1"], 7, ["--miss-rate"]),
     (["--confusion-rate", "0.2"], 7, ["--confusion-rate"]),
     (["--maps", "perceived"], 7, ["--maps"]),
+    (["--asset-tier", "real"], 7, ["--asset-tier"]),
     ([], 8, ["--seed"]),
     (["--camera", "96"], 9, ["--camera", "--seed"]),
 ])
@@ -187,6 +189,26 @@ def test_resume_with_other_settings_is_refused_and_changes_nothing(episodes, tmp
     line = _one_line(capsys.readouterr().err)
     assert all(f in line for f in flags), line
     assert _snapshot(out) == before
+
+
+def test_the_asset_tier_is_in_the_run_json_and_the_hash(episodes, tmp_path):
+    out = tmp_path / "run"
+    assert mopor(_args(out, "--asset-tier", "real")) == 0
+    info = json.loads((out / "run.json").read_text())
+    assert info["config"]["eval_config"]["asset_tier"] == "real"
+    assert {r.config_hash for r in read_rows(out / "episodes.csv")} == {config_hash(EvalConfig(asset_tier="real"))}
+    assert config_hash(EvalConfig(asset_tier="real")) != config_hash(EvalConfig())
+
+
+def test_the_real_tier_without_its_sources_stops_before_any_row(episodes, tmp_path, capsys, monkeypatch):
+    from mopor_maniskill.tasks.assets.real import library
+
+    monkeypatch.setattr(library, "SH3D_FURNITURE_DIR", tmp_path / "no-furniture")
+    out = tmp_path / "run"
+    assert mopor(_args(out, "--asset-tier", "real")) == 2
+    line = _one_line(capsys.readouterr().err)
+    assert "--asset-tier real" in line and "sweethome3d-furniture" in line, line
+    assert not out.exists()
 
 
 def test_privileged_maps_hash_as_before_the_setting_existed():
