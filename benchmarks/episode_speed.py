@@ -13,6 +13,7 @@ own Python (navigate, open/close, pick, place, look) and ``other``.
     .venv/bin/python benchmarks/episode_speed.py [--splits multi-10-po multi-40-po] [--episodes 1] [--seed 7]
     .venv/bin/python benchmarks/episode_speed.py --against /path/to/old/checkout   # ratios old/new
     .venv/bin/python benchmarks/episode_speed.py --navigation physical kinematic --against OLD
+    .venv/bin/python benchmarks/episode_speed.py --splits multi-10-po --asset-tiers primitive real   # real / primitive
 
 ``--against DIR`` runs this same script with ``DIR``'s code (``DIR/.venv/bin/python``, whose
 editable install imports ``DIR``; a git worktree of an old commit does) episode by episode, alternating with this checkout, so both see
@@ -164,11 +165,13 @@ def _count_sim(env_cls) -> None:
 
 
 def run_one(split: str, seed: int, index: int, method: str, camera: int, state: dict,
-            navigation: str = "physical") -> dict:
+            navigation: str = "physical", asset_tier: str = "primitive") -> dict:
     """One episode, profiled; ``state`` holds the tracer and the env class across episodes."""
     from mopor_maniskill.eval.task import EvalConfig, EvalTask, run_task
 
     extra = {} if navigation == "physical" else {"navigation": navigation}  # older code: physical only
+    if asset_tier != "primitive":
+        extra["asset_tier"] = asset_tier
 
     tr: Tracer = state["tracer"]
     env_cls = state["env_cls"]
@@ -190,13 +193,15 @@ def run_one(split: str, seed: int, index: int, method: str, camera: int, state: 
             "skills_incl": {k: v for k, v in tr.incl.items() if k.startswith("skill:")}, "counts": counts}
 
 
-def warm_up(state: dict) -> float:
+def warm_up(state: dict, asset_tier: str = "primitive") -> float:
     """Build one env and render it once (the renderer's pipelines are compiled once per process),
-    and load UODM's encoder and networks (an evaluation worker loads them once, then keeps them)."""
+    and load UODM's encoder and networks (an evaluation worker loads them once, then keeps them).
+    The real tier's converted meshes are cached once per machine, on disk, not here."""
     import gymnasium as gym
 
     t = time.perf_counter()
-    env = gym.make("MoPOR-Rearrange-v1", obs_mode="rgb+depth+segmentation", control_mode="pd_base_pos")
+    tier = {} if asset_tier == "primitive" else {"asset_tier": asset_tier}
+    env = gym.make("MoPOR-Rearrange-v1", obs_mode="rgb+depth+segmentation", control_mode="pd_base_pos", **tier)
     env.reset()
     env.close()
     shared = None
@@ -217,11 +222,11 @@ def warm_up(state: dict) -> float:
 def serve(args) -> None:
     """Worker mode (``--serve``): read 'split seed index' lines, answer one JSON line each."""
     state = setup(args.method)
-    print(json.dumps({"warm_up_s": warm_up(state), "patched": state["patched"]}), flush=True)
+    print(json.dumps({"warm_up_s": warm_up(state, args.asset_tiers), "patched": state["patched"]}), flush=True)
     for line in sys.stdin:
         split, seed, index = line.split()
-        print(json.dumps(run_one(split, int(seed), int(index), args.method, args.camera, state, args.navigation)),
-              flush=True)
+        print(json.dumps(run_one(split, int(seed), int(index), args.method, args.camera, state, args.navigation,
+                                 args.asset_tiers)), flush=True)
 
 
 def setup(method: str) -> dict:
@@ -240,12 +245,13 @@ def setup(method: str) -> dict:
 class Side:
     """One checkout served in a subprocess."""
 
-    def __init__(self, name: str, root: str, args, navigation: str = "physical"):
+    def __init__(self, name: str, root: str, args, navigation: str = "physical", asset_tier: str = "primitive"):
         py = os.path.join(root, ".venv", "bin", "python")
         self.name = name
+        tier = [] if asset_tier == "primitive" else ["--asset-tiers", asset_tier]  # an old script has no such flag
         self.p = subprocess.Popen([py, os.path.abspath(__file__), "--serve", "--method", args.method,
-                                   "--camera", str(args.camera), "--navigation", navigation], cwd=root, text=True,
-                                  stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+                                   "--camera", str(args.camera), "--navigation", navigation, *tier], cwd=root,
+                                  text=True, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
         hello = json.loads(self.p.stdout.readline())
         self.warm_up_s = hello["warm_up_s"]
 
@@ -281,16 +287,21 @@ def main() -> None:
     ap.add_argument("--camera", type=int, default=128)
     ap.add_argument("--navigation", nargs="+", default=["physical"], choices=("physical", "kinematic"),
                     help="this checkout's navigation mode(s), one process each (the --against side drives physically)")
+    ap.add_argument("--asset-tiers", nargs="+", default=["primitive"], choices=("primitive", "real"),
+                    help="this checkout's asset tier(s), one process each per navigation mode; with both, "
+                         "real/primitive ratios are printed")
     ap.add_argument("--against", default="", help="an old checkout (with .venv) to measure against")
     ap.add_argument("--json", default="", help="also write every result here")
     ap.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.serve:
-        a.navigation = a.navigation[0]
+        a.navigation, a.asset_tiers = a.navigation[0], a.asset_tiers[0]
         serve(a)
         return
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    sides = [Side(f"new {nav}", here, a, nav) for nav in a.navigation]
+    tiers = a.asset_tiers
+    sides = [Side(f"new {nav}" + (f" {tier}" if len(tiers) > 1 or tier != "primitive" else ""), here, a, nav, tier)
+             for nav in a.navigation for tier in tiers]
     if a.against:
         sides.append(Side("old", os.path.abspath(a.against), a))
     print(f"method={a.method} seed={a.seed} camera={a.camera} torch_threads=1; warm-up (renderer, UODM: once per "
@@ -308,6 +319,12 @@ def main() -> None:
                 print(f"  {split} #{i}: {name}/old wall {n['wall_s'] / o['wall_s']:.3f} "
                       f"({n['wall_s']:.1f} / {o['wall_s']:.1f} s); success {'same' if same else 'DIFFERS'}; "
                       f"TTL {n['ttl_m']:.3f} vs {o['ttl_m']:.3f} m")
+            for nav in a.navigation if "real" in tiers and "primitive" in tiers else ():
+                r, p = rs[f"new {nav} real"], rs[f"new {nav} primitive"]
+                print(f"  {split} #{i}: {nav} real/primitive wall {r['wall_s'] / p['wall_s']:.3f} "
+                      f"({r['wall_s']:.1f} / {p['wall_s']:.1f} s); success "
+                      f"{'same' if r['success'] == p['success'] else 'DIFFERS'}; "
+                      f"TTL {r['ttl_m']:.3f} vs {p['ttl_m']:.3f} m")
     for s in sides:
         s.close()
     for split in a.splits:
@@ -316,6 +333,9 @@ def main() -> None:
         line = f"{split}: mean wall " + ", ".join(f"{k} {v:.1f} s" for k, v in mean.items())
         if a.against:
             line += "; ratio to old " + ", ".join(f"{k} {v / mean['old']:.3f}" for k, v in mean.items() if k != "old")
+        if "real" in tiers and "primitive" in tiers:
+            line += "; real/primitive " + ", ".join(
+                f"{nav} {mean[f'new {nav} real'] / mean[f'new {nav} primitive']:.3f}" for nav in a.navigation)
         print(line)
     if a.json:
         with open(a.json, "w") as f:

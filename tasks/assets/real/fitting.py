@@ -8,7 +8,8 @@ import math
 import numpy as np
 import trimesh
 
-__all__ = ["affine", "check_size", "fit_box", "stretch_of", "support_hull"]
+__all__ = ["affine", "check_size", "fit_box", "match_rest_heights", "rest_heights", "stretch_of", "support_hull",
+           "top_below"]
 
 
 def stretch_of(scale: np.ndarray) -> float:
@@ -34,6 +35,69 @@ def fit_box(meshes: list[trimesh.Trimesh], linear: np.ndarray, target: np.ndarra
     for m in meshes:
         m.apply_transform(full)
 
+
+
+def top_below(triangles: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Per point ``(x, y, z0)``: the highest z of the triangles ``(n, 3, 3)`` straight below
+    it (under ``z0``); nan where none is. A downward ray cast without a spatial index."""
+    out = np.full(len(points), np.nan)
+    lo, hi = triangles[:, :, :2].min(axis=1), triangles[:, :, :2].max(axis=1)
+    for k, (x, y, z0) in enumerate(points):
+        near = np.all((lo <= (x, y)) & (hi >= (x, y)), axis=1) & (triangles[:, :, 2].min(axis=1) < z0)
+        a, b, c = (triangles[near, j] for j in range(3))
+        v0, v1, v2 = b[:, :2] - a[:, :2], c[:, :2] - a[:, :2], np.array([x, y]) - a[:, :2]
+        den = v0[:, 0] * v1[:, 1] - v1[:, 0] * v0[:, 1]
+        ok = np.abs(den) > 1e-12
+        den = np.where(ok, den, 1.0)
+        v = (v2[:, 0] * v1[:, 1] - v1[:, 0] * v2[:, 1]) / den
+        w = (v0[:, 0] * v2[:, 1] - v2[:, 0] * v0[:, 1]) / den
+        u = 1.0 - v - w
+        z = u * a[:, 2] + v * b[:, 2] + w * c[:, 2]
+        z = z[ok & (u >= 0) & (v >= 0) & (w >= 0) & (z < z0)]
+        if z.size:
+            out[k] = z.max()
+    return out
+
+
+def rest_heights(meshes: list[trimesh.Trimesh], surfaces, probe_m: float = 0.25) -> np.ndarray:
+    """Per surface (``cx, cy, hx, hy, z, max_height`` in the mesh's frame): the median height of
+    the meshes' top over the inner 80% of its rectangle (7 x 5 downward rays from
+    ``z + min(probe_m, max_height / 2)``: below the next board up), nan where no ray hits."""
+    tris = np.concatenate([m.triangles for m in meshes])
+    out = []
+    for s in surfaces:
+        gx, gy = np.meshgrid(np.linspace(s.cx - 0.8 * s.hx, s.cx + 0.8 * s.hx, 7),
+                             np.linspace(s.cy - 0.8 * s.hy, s.cy + 0.8 * s.hy, 5))
+        start = s.z + min(probe_m, 0.5 * s.max_height)
+        z = top_below(tris, np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, start)], axis=1))
+        out.append(float(np.nanmedian(z)) if np.isfinite(z).any() else math.nan)
+    return np.array(out)
+
+
+def match_rest_heights(meshes: list[trimesh.Trimesh], measured: np.ndarray, wanted: np.ndarray, height: float,
+                       tolerance_m: float = 0.005) -> tuple[np.ndarray, np.ndarray] | None:
+    """Move the meshes' resting surfaces down onto the collision surfaces: where a surface's
+    measured visual height is more than ``tolerance_m`` above the height objects rest at
+    (``wanted``), z is remapped piecewise-linearly so that it lands there, with 0, ``height``
+    and every other surface's measured height fixed. An object resting on the collision box is
+    then not sunk into a cushion or a board. A visual below its surface is left (the object
+    stands a little proud, in view). Returns the control points ``(measured, moved to)``, or
+    None when nothing moved."""
+    ok = np.isfinite(measured) & (measured > 0) & (measured < height)
+    if not np.any(ok & (measured - wanted > tolerance_m)):
+        return None
+    xs, ws = measured[ok], wanted[ok]
+    target = np.where(xs - ws > tolerance_m, ws, xs)
+    order = np.argsort(xs)
+    xp = np.concatenate([[0.0], xs[order], [height]])
+    fp = np.concatenate([[0.0], target[order], [height]])
+    if np.any(np.diff(xp) <= 0) or np.any(np.diff(fp) <= 0):  # not monotone: leave the mesh as fitted
+        return None
+    for m in meshes:
+        v = m.vertices.copy()
+        v[:, 2] = np.interp(v[:, 2], xp, fp)
+        m.vertices = v
+    return xp[1:-1], fp[1:-1]
 
 
 def _fibonacci_directions(n: int) -> np.ndarray:

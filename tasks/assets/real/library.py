@@ -17,10 +17,12 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from mopor_maniskill.core.furniture import build_furniture
 from mopor_maniskill.core.object_catalog import object_category
+from mopor_maniskill.core.receptacle_catalog import receptacle_category
 
 from .errors import MissingRealAssetsError, NoRealModelError
-from .fitting import check_size, fit_box, stretch_of, support_hull
+from .fitting import check_size, fit_box, match_rest_heights, rest_heights, stretch_of, support_hull
 from .furniture_choice import check_fit, choose_furniture, support_fraction, tile_units, unit_boxes
 from .sh3d import SH3D_FURNITURE_DIR, SH3D_TO_ZUP, Sh3dModel, load_sh3d_meshes, read_sh3d_catalog
 from .ycb import (
@@ -35,6 +37,9 @@ from .ycb import (
 __all__ = ["CONVERTER_VERSION", "RealAssetLibrary", "VisualMesh", "default_cache_dir"]
 
 CONVERTER_VERSION = 1
+#: Version of the rest-height match of static furniture (:func:`.fitting.match_rest_heights`),
+#: part of the furniture cache key.
+REST_MATCH_VERSION = 1
 
 
 @dataclass(frozen=True)
@@ -136,17 +141,24 @@ class RealAssetLibrary:
         if boxes is None:
             raise ValueError(f"fit='surface' needs models with a resting surface: {[m.model_id for m in units]}")
         stretch = max(stretch_of(box / np.array(m.oriented_size_m())) for m, (box, _) in zip(units, boxes))
+        surfaces = _static_surfaces(label, size_m)
         key = _cache_key({
             "kind": "furniture", "version": CONVERTER_VERSION, "fit": fit,
             "sources": [self._source_signature(m) for m in units],
             "size_mm": _size_mm(size_m),
+            **({"rest_match": REST_MATCH_VERSION} if surfaces else {}),
         })
         path = self.cache_dir / "furniture" / f"{label}-{_size_tag(size_m)}-{fit}-{key}.glb"
-        if not path.exists():
-            self._convert_furniture(units, boxes, path)
         height = max(box[2] for box, _ in boxes)
+        rest = path.with_suffix(".rest.json")
+        if not path.exists() or (surfaces and not rest.exists()):
+            self._convert_furniture(units, boxes, path, surfaces, height)
         supports = [support_fraction(m) for m in units]
-        support = None if None in supports else round(float(min(f * box[2] for f, (box, _) in zip(supports, boxes))), 4)
+        support = None if None in supports else float(min(f * box[2] for f, (box, _) in zip(supports, boxes)))
+        if support is not None and surfaces:  # where the rest-height match moved it
+            d = json.loads(rest.read_text())
+            support = float(np.interp(support, [0.0, *d["measured"], height], [0.0, *d["wanted"], height]))
+        support = None if support is None else round(support, 4)
         licences = sorted({m.licence for m in units})
         extents = (float(size_m[0]), float(size_m[1]), round(float(height), 6))
         return VisualMesh(str(path), extents, tuple(m.model_id for m in units),
@@ -173,12 +185,17 @@ class RealAssetLibrary:
         """A model's meshes with materials, transformed by its ``modelRotation`` (still Y-up)."""
         return load_sh3d_meshes(self._library_paths[model.library], model)
 
-    def _convert_furniture(self, units, boxes, path: Path) -> None:
+    def _convert_furniture(self, units, boxes, path: Path, surfaces=(), height: float = 0.0) -> None:
         meshes = []
         for model, (box, center) in zip(units, boxes):
             part = self.load_sh3d_meshes(model)
             fit_box(part, SH3D_TO_ZUP, box, center)
             meshes.extend(part)
+        if surfaces:
+            wanted = np.array([s.z for s in surfaces])
+            applied = match_rest_heights(meshes, rest_heights(meshes, surfaces), wanted, height)
+            xp, fp = ([], []) if applied is None else (list(map(float, applied[0])), list(map(float, applied[1])))
+            _atomic_write(path.with_suffix(".rest.json"), json.dumps({"measured": xp, "wanted": fp}))
         _export_glb(meshes, path)
 
     # -- objects ---------------------------------------------------------------------------
@@ -248,6 +265,18 @@ class RealAssetLibrary:
         if stretch > MAX_OBJECT_STRETCH:
             raise NoRealModelError(too_stretched_reason(category, stretch))
         return path, round(stretch, 4), src
+
+
+def _static_surfaces(category: str, size_m: np.ndarray) -> tuple:
+    """The resting surfaces of a static receptacle category at ``size_m`` (the primitive's, where
+    the collision boxes make objects rest); () for an articulated one, whose visuals stay
+    primitive, and for a label that is not a category."""
+    try:
+        cat = receptacle_category(category)
+    except KeyError:
+        return ()
+    model = build_furniture(cat.kind, tuple(float(v) for v in size_m), **cat.params)
+    return () if model.joints else tuple(model.surfaces)
 
 
 def _export_glb(meshes: list[trimesh.Trimesh], path: Path) -> None:

@@ -305,3 +305,57 @@ def test_unlisted_category_falls_back_to_its_sh3d_name(lib, monkeypatch):
     assert "sofa" in units[0].name.lower() and units[0].library == "BlendSwap-CC-0"
     assert stretch <= real.MAX_FURNITURE_STRETCH
     assert lib.furniture_choice("sofa", (2.0, 0.9, 0.85))[0] == units   # deterministic
+
+
+def _box_mesh(lo, hi) -> trimesh.Trimesh:
+    m = trimesh.creation.box(extents=np.subtract(hi, lo))
+    m.apply_translation(np.add(lo, hi) / 2)
+    return m
+
+
+def test_a_visual_seat_above_the_collision_seat_is_brought_down_onto_it():
+    from mopor_maniskill.tasks.assets.real.fitting import match_rest_heights, rest_heights
+
+    from mopor_maniskill.core.episode import SurfaceSpec
+
+    seat = SurfaceSpec("seat", 0.0, -0.1, 0.8, 0.25, 0.45, max_height=0.4)
+    shelf = SurfaceSpec("shelf", 0.0, 0.35, 0.8, 0.05, 0.85, max_height=0.1)
+    meshes = [_box_mesh((-1, -0.45, 0), (1, 0.25, 0.49)),        # cushions 4 cm above the seat
+              _box_mesh((-1, 0.25, 0.80), (1, 0.45, 0.84)),       # a board 1 cm below its surface
+              _box_mesh((-1, 0.25, 0.0), (1, 0.45, 0.3))]
+    np.testing.assert_allclose(rest_heights(meshes, [seat, shelf]), [0.49, 0.84], atol=1e-6)
+    applied = match_rest_heights(meshes, np.array([0.49, 0.84]), np.array([0.45, 0.85]), height=1.0)
+    assert applied is not None
+    np.testing.assert_allclose(applied[1], [0.45, 0.84])
+    # the seat lands on its collision surface; the board below its own stays where it was
+    np.testing.assert_allclose(rest_heights(meshes, [seat, shelf]), [0.45, 0.84], atol=1e-6)
+    verts = np.concatenate([m.vertices for m in meshes])
+    assert verts[:, 2].min() == pytest.approx(0.0) and verts[:, 2].max() == pytest.approx(0.84)
+
+
+def test_surfaces_already_at_or_above_their_visual_are_left_as_fitted():
+    from mopor_maniskill.tasks.assets.real.fitting import match_rest_heights
+
+    meshes = [_box_mesh((-1, -1, 0), (1, 1, 0.44))]
+    before = meshes[0].vertices.copy()
+    assert match_rest_heights(meshes, np.array([0.44]), np.array([0.45]), height=0.44 + 0.5) is None
+    np.testing.assert_array_equal(meshes[0].vertices, before)
+
+
+@needs_all
+@pytest.mark.parametrize("category, size", [("sofa", (2.035, 0.93, 0.872)), ("bathtub", (1.534, 0.725, 0.582)),
+                                            ("bookshelf", (0.983, 0.345, 1.609)),
+                                            ("towel_shelf", (0.583, 0.314, 1.243))])
+def test_nothing_resting_on_real_furniture_is_sunk_into_its_visual(lib, category, size):
+    """The visual's top over each resting surface is at most 5 mm above where the collision
+    boxes hold an object (a 3 cm lego brick on a sofa was hidden in its cushions)."""
+    from mopor_maniskill.tasks.assets.real.fitting import rest_heights
+
+    from mopor_maniskill.core.furniture import build_furniture
+
+    cat = RECEPTACLE_CATEGORIES[category]
+    surfaces = build_furniture(cat.kind, size, **cat.params).surfaces
+    vis = lib.furniture_visual(category, size)
+    assert vis is not None
+    above = rest_heights([_load(vis.path)], surfaces) - np.array([s.z for s in surfaces])
+    assert np.all(above <= 0.005), dict(zip([s.id for s in surfaces], np.round(above, 3)))
