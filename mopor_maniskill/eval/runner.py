@@ -466,7 +466,10 @@ class EpisodeRunner:
             label = self.wm.object(occ).label
         else:
             size_occ, label = size, "unknown"
-        xyz = np.asarray(target_fn(), float)
+        # where the target was when the place failed (a drawer still open), not where target_fn
+        # says now: the carry closes what it opened, and a goal in a drawer then moves away
+        # from the occupant the agent perceived in the goal state's open drawer
+        xyz = np.asarray(result.detail.get("at", target_fn()), float)
         xyz[2] += (size_occ[2] - size[2]) / 2  # resting on the same surface
         c = tuple(float(v) for v in xyz)
         return [ObjectEntry(occ, label, c, Box3D(c, size_occ))]

@@ -580,7 +580,7 @@ def place(ctx: SkillContext, object_id: str, position, yaw: float = 0.0, toleran
         # place would hide an occupant that was behind it, and the same carry would be retried)
         t.view()
         return t.result("place", False, f"target is occupied by {blocker}", status=SkillStatus.TARGET_OCCUPIED,
-                        occupant=blocker)
+                        occupant=blocker, at=tuple(float(v) for v in target))
     u.detach(tuple(float(v) for v in target + np.array([0, 0, 0.005])), float(yaw))
     motion.hold(ctx.env, settle_steps, on_step=t.on_step)
     p1 = u.object_positions()[object_id]
