@@ -8,7 +8,7 @@ import math
 import numpy as np
 import trimesh
 
-__all__ = ["affine", "check_size", "fit_box", "match_rest_heights", "rest_heights", "stretch_of", "support_hull",
+__all__ = ["affine", "check_size", "decimate", "fit_box", "match_rest_heights", "rest_heights", "stretch_of", "support_hull",
            "top_below"]
 
 
@@ -98,6 +98,61 @@ def match_rest_heights(meshes: list[trimesh.Trimesh], measured: np.ndarray, want
         v[:, 2] = np.interp(v[:, 2], xp, fp)
         m.vertices = v
     return xp[1:-1], fp[1:-1]
+
+
+KEEP_PART_FACES = 500
+"""Parts with at most this many triangles are never decimated."""
+
+
+def decimate(meshes: list[trimesh.Trimesh], max_faces: int) -> list[trimesh.Trimesh]:
+    """The meshes with at most about ``max_faces`` triangles together (quadric decimation,
+    open3d), each part keeping its material; a part with UV texture coordinates is kept as it is
+    (decimation would tear its texture), and so is every part when they are under the budget.
+    The software rasteriser's time per view grows with the triangles in view: a scanned object
+    has 16k of them and a Sweet Home 3D bathtub 60k, where the primitive tier draws 12 per box."""
+    total = sum(len(m.faces) for m in meshes)
+    if total <= max_faces:
+        return meshes
+    import open3d as o3d
+
+    # parts of a few hundred triangles (a shelf's boards, a table top) are kept whole: cut to
+    # a share of the budget they lose their shape; the large parts share what is left
+    kept = sum(len(m.faces) for m in meshes if len(m.faces) <= KEEP_PART_FACES)
+    large = total - kept
+    out = []
+    for m in meshes:
+        uv = getattr(m.visual, "uv", None)
+        want = max(KEEP_PART_FACES, int(max(max_faces - kept, 0) * len(m.faces) / max(large, 1)))
+        if uv is not None or len(m.faces) <= want:
+            out.append(m)
+            continue
+        o = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(np.asarray(m.vertices, float)),
+                                      o3d.utility.Vector3iVector(np.asarray(m.faces, np.int32)))
+        q = o.simplify_quadric_decimation(target_number_of_triangles=want)
+        for voxel_m in (0.005, 0.01, 0.02):  # many small pieces (wire shelving) stop the quadric
+            if len(q.triangles) <= 1.5 * want:
+                break
+            q = o.simplify_vertex_clustering(voxel_size=voxel_m)
+        d = trimesh.Trimesh(np.asarray(q.vertices), np.asarray(q.triangles), process=True)
+        if len(d.faces) == 0:  # nothing left of a tiny part: keep it
+            out.append(m)
+            continue
+        d.visual = trimesh.visual.TextureVisuals(material=m.visual.material) \
+            if isinstance(m.visual, trimesh.visual.TextureVisuals) else m.visual.copy()
+        out.append(d)
+    # decimation moves extreme vertices inwards: restore the joint bounding box exactly
+    lo0, hi0 = _bounds(meshes)
+    lo1, hi1 = _bounds(out)
+    scale = (hi0 - lo0) / np.maximum(hi1 - lo1, 1e-9)
+    for m in out:
+        if m not in meshes:
+            m.vertices = lo0 + (np.asarray(m.vertices) - lo1) * scale
+    return out
+
+
+def _bounds(meshes: list[trimesh.Trimesh]) -> tuple[np.ndarray, np.ndarray]:
+    v = np.concatenate([np.asarray(m.vertices) for m in meshes])
+    return v.min(axis=0), v.max(axis=0)
 
 
 def _fibonacci_directions(n: int) -> np.ndarray:

@@ -22,7 +22,15 @@ from mopor_maniskill.core.object_catalog import object_category
 from mopor_maniskill.core.receptacle_catalog import receptacle_category
 
 from .errors import MissingRealAssetsError, NoRealModelError
-from .fitting import check_size, fit_box, match_rest_heights, rest_heights, stretch_of, support_hull
+from .fitting import (
+    check_size,
+    decimate,
+    fit_box,
+    match_rest_heights,
+    rest_heights,
+    stretch_of,
+    support_hull,
+)
 from .furniture_choice import check_fit, choose_furniture, support_fraction, tile_units, unit_boxes
 from .sh3d import SH3D_FURNITURE_DIR, SH3D_TO_ZUP, Sh3dModel, load_sh3d_meshes, read_sh3d_catalog
 from .ycb import (
@@ -36,7 +44,11 @@ from .ycb import (
 
 __all__ = ["CONVERTER_VERSION", "RealAssetLibrary", "VisualMesh", "default_cache_dir"]
 
-CONVERTER_VERSION = 1
+CONVERTER_VERSION = 2
+#: Triangle budgets of a converted visual (:func:`.fitting.decimate`): rendering time on the CPU
+#: grows with them (version 2 of the converter).
+MAX_FURNITURE_FACES = 6000
+MAX_OBJECT_FACES = 1500
 #: Version of the rest-height match of static furniture (:func:`.fitting.match_rest_heights`),
 #: part of the furniture cache key.
 REST_MATCH_VERSION = 1
@@ -196,7 +208,7 @@ class RealAssetLibrary:
             applied = match_rest_heights(meshes, rest_heights(meshes, surfaces), wanted, height)
             xp, fp = ([], []) if applied is None else (list(map(float, applied[0])), list(map(float, applied[1])))
             _atomic_write(path.with_suffix(".rest.json"), json.dumps({"measured": xp, "wanted": fp}))
-        _export_glb(meshes, path)
+        _export_glb(_decimated_keeping_rests(meshes, surfaces), path)
 
     # -- objects ---------------------------------------------------------------------------
     def object_visual_or_reason(self, category: str, size) -> tuple[VisualMesh | None, str]:
@@ -258,13 +270,29 @@ class RealAssetLibrary:
                 rgba = [*cat.color, 1.0]
                 mesh.visual = trimesh.visual.TextureVisuals(material=trimesh.visual.material.PBRMaterial(
                     name=category, baseColorFactor=rgba, metallicFactor=0.0, roughnessFactor=0.6))
-                _export_glb([mesh], path)
+                _export_glb(decimate([mesh], MAX_OBJECT_FACES), path)
             else:
                 _atomic_write(path, support_hull(mesh).export(file_type="obj"))
         _atomic_write(meta, json.dumps({"stretch": round(stretch, 4), "source": src.name}))
         if stretch > MAX_OBJECT_STRETCH:
             raise NoRealModelError(too_stretched_reason(category, stretch))
         return path, round(stretch, 4), src
+
+
+def _decimated_keeping_rests(meshes: list[trimesh.Trimesh], surfaces) -> list[trimesh.Trimesh]:
+    """The meshes decimated to the smallest budget (1, 4 or 16 x :data:`MAX_FURNITURE_FACES`)
+    that keeps every resting surface where it was (within 5 mm; a wire shelf's boards vanish at
+    the smallest), else as they are."""
+    before = rest_heights(meshes, surfaces) if surfaces else np.zeros(0)
+    for budget in (MAX_FURNITURE_FACES, 4 * MAX_FURNITURE_FACES, 16 * MAX_FURNITURE_FACES):
+        out = decimate(meshes, budget)
+        if out is meshes:
+            return meshes
+        after = rest_heights(out, surfaces) if surfaces else np.zeros(0)
+        same = np.where(np.isnan(before), np.isnan(after), np.abs(after - before) <= 0.005)
+        if np.all(same):
+            return out
+    return meshes
 
 
 def _static_surfaces(category: str, size_m: np.ndarray) -> tuple:
