@@ -2,8 +2,9 @@
 
 - ``data``: render labelled frames (both phases, open and closed receptacles, the skills'
   kinds of viewpoint) of generated benchmark episodes into one ``.npz`` per episode;
-- ``train``: train :class:`~mopor_maniskill.perception.segnet.SegNet` from scratch on such
-  frames (``--data``; with ``--generate`` the data step runs first) and write the weights;
+- ``train``: train :class:`~mopor_maniskill.perception.segnet.SegNet` on such frames (``--data``,
+  one folder or several, e.g. one per asset tier; from scratch or from ``--init`` weights; with
+  ``--generate`` the data step runs first) and write the weights;
 - ``eval``: per-category instance precision / recall, mean IoU and the frame time on held-out
   frames; a table on stdout and a CSV.
 
@@ -36,7 +37,7 @@ USAGE = """usage: mopor perception <subcommand> [options]
 
 subcommands:
   data   render labelled frames of generated episodes (npz, one per episode)
-  train  train the segmenter from scratch (optionally generating its data first); write weights
+  train  train the segmenter (from scratch or warm; optionally generating its data first); write weights
   eval   per-category precision/recall and mean IoU on held-out frames; frame time on one core
 
 Run 'mopor perception <subcommand> --help' for its options."""
@@ -116,10 +117,10 @@ def _data(args: DataArgs) -> int:
 
 @dataclass(frozen=True)
 class TrainArgs:
-    """Train the segmenter from scratch on the frames in ``data`` and write its weights."""
+    """Train the segmenter on the frames in ``data`` (from scratch, or from ``init``) and write its weights."""
 
-    data: Path = DEFAULT_DATA / "train"
-    """Folder of training frames (``mopor perception data``)."""
+    data: tuple[Path, ...] = (DEFAULT_DATA / "train",)
+    """Folders of training frames (``mopor perception data``), pooled: e.g. one per asset tier."""
     out: Path = Path("mopor_maniskill/perception/weights/segnet.pt")
     """Weights file to write."""
     generate: bool = False
@@ -138,15 +139,18 @@ class TrainArgs:
     """Seed of initialisation and batch order."""
     threads: int = 1
     """Torch threads."""
+    init: Path | None = None
+    """Weights to start from (warm start, e.g. the shipped ones); default: from scratch."""
 
 
 def _train(args: TrainArgs) -> int:
     from mopor_maniskill.perception.segnet_train import TrainConfig, train
 
     if args.generate:
-        make_data(DataArgs(out=args.data))
+        for folder in args.data:
+            make_data(DataArgs(out=folder))
     cfg = TrainConfig(minutes=args.minutes, batch=args.batch, crop=args.crop, lr=args.lr, width=args.width, seed=args.seed,
-                      threads=args.threads)
+                      threads=args.threads, init=str(args.init) if args.init is not None else "")
     train(args.data, args.out, cfg)
     return 0
 

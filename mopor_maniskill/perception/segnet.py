@@ -21,7 +21,8 @@ from torch.nn import functional as F
 from .classes import CLASS_NAMES, N_CLASSES
 from .frames import CameraFrame
 
-__all__ = ["SHIPPED_WEIGHTS", "SegNet", "SegNetError", "Segmentation", "frame_input", "load_segnet", "segment"]
+__all__ = ["SHIPPED_WEIGHTS", "SegNet", "SegNetError", "Segmentation", "frame_input", "load_segnet", "read_segnet",
+           "segment"]
 
 SHIPPED_WEIGHTS = Path(__file__).parent / "weights" / "segnet.pt"
 MAX_DEPTH_M = 8.0
@@ -105,6 +106,16 @@ def load_segnet(path: str | Path | None = None) -> SegNet:
     key = str(p.resolve())
     if key in _LOADED:
         return _LOADED[key]
+    net = read_segnet(p)
+    net.eval()
+    _LOADED[key] = net
+    return net
+
+
+def read_segnet(path: str | Path) -> SegNet:
+    """A new segmenter with the weights at ``path`` (float32; not cached, in train mode: what
+    a warm-started training takes); refuses weights whose class list is not ``CLASS_NAMES``."""
+    p = Path(path)
     if not p.is_file():
         raise SegNetError(f"no segmenter weights at {p} (train them: mopor perception train)")
     ckpt = torch.load(p, map_location="cpu", weights_only=True)
@@ -112,6 +123,4 @@ def load_segnet(path: str | Path | None = None) -> SegNet:
         raise SegNetError(f"{p}: its classes differ from perception.classes.CLASS_NAMES (retrain)")
     net = SegNet(int(ckpt["width"]), len(CLASS_NAMES))
     net.load_state_dict({k: v.float() for k, v in ckpt["state_dict"].items()})
-    net.eval()
-    _LOADED[key] = net
     return net

@@ -6,13 +6,15 @@ cover a fraction of a percent of the pixels; a marker 4-20 px), the rest anywher
 flipped left-right at random and their brightness jittered. The loss is cross-entropy with
 class weights ``freq ** -0.5`` (normalised to a pixel mean of 1, capped at ``max_weight``), so
 small classes count without drowning the background. The learning rate follows a cosine over
-the time budget; the weights are written every few minutes and at the end (float16 tensors).
+the time budget; the weights are written every few minutes and at the end (float16 tensors). Several data
+folders (e.g. one per asset tier) are pooled; ``init`` warm-starts from earlier weights.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -21,7 +23,7 @@ import torch
 from torch.nn import functional as F
 
 from .classes import CLASS_NAMES, N_CLASSES, class_kind
-from .segnet import DEPTH_SCALE_M, MAX_DEPTH_M, SegNet
+from .segnet import DEPTH_SCALE_M, MAX_DEPTH_M, SegNet, read_segnet
 
 __all__ = ["Frames", "TrainConfig", "class_weights", "load_frames", "save_weights", "train"]
 
@@ -54,6 +56,8 @@ class TrainConfig:
     """Torch threads."""
     save_every_s: float = 300.0
     """Write the weights this often while training."""
+    init: str = ""
+    """Weights file to start from (warm start; its width is used); '' trains from scratch."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,19 +72,24 @@ class Frames:
         return len(self.label)
 
 
-def load_frames(folder: Path, limit: int = 0) -> Frames:
-    """Every frame of the ``.npz`` files in ``folder`` (at most ``limit`` when > 0)."""
-    files = sorted(p for p in Path(folder).glob("*.npz") if not p.name.endswith(".tmp.npz"))
-    if not files:
-        raise FileNotFoundError(f"no .npz frames in {folder} (render them: mopor perception data)")
+def load_frames(folders: Path | Sequence[Path], limit: int = 0) -> Frames:
+    """Every frame of the ``.npz`` files in ``folders`` (one folder or several, e.g. one per
+    asset tier; at most ``limit`` frames in all when > 0)."""
+    folders = [Path(folders)] if isinstance(folders, (str, Path)) else [Path(f) for f in folders]
     rgb, depth, label = [], [], []
     n = 0
-    for f in files:
-        with np.load(f) as d:
-            rgb.append(d["rgb"])
-            depth.append(d["depth"])
-            label.append(d["label"])
-        n += len(label[-1])
+    for folder in folders:
+        files = sorted(p for p in folder.glob("*.npz") if not p.name.endswith(".tmp.npz"))
+        if not files:
+            raise FileNotFoundError(f"no .npz frames in {folder} (render them: mopor perception data)")
+        for f in files:
+            with np.load(f) as d:
+                rgb.append(d["rgb"])
+                depth.append(d["depth"])
+                label.append(d["label"])
+            n += len(label[-1])
+            if limit and n >= limit:
+                break
         if limit and n >= limit:
             break
     out = Frames(np.concatenate(rgb), np.concatenate(depth), np.concatenate(label))
@@ -128,28 +137,33 @@ def save_weights(net: SegNet, path: Path, meta: dict) -> None:
     """Write the weights (float16 tensors) with the class list and ``meta``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    state = {k: (v.half() if v.is_floating_point() else v) for k, v in net.state_dict().items()}
+    state = {k: (v.half() if v.is_floating_point() else v).contiguous() for k, v in net.state_dict().items()}
     tmp = path.with_suffix(".tmp")
     torch.save({"width": net.width, "classes": list(CLASS_NAMES), "state_dict": state, "meta": meta}, tmp)
     tmp.replace(path)
 
 
-def train(data: Path, out: Path, config: TrainConfig = TrainConfig(), log=print) -> SegNet:
-    """Train from scratch on the frames in ``data`` for ``config.minutes``; write ``out``."""
+def train(data: Path | Sequence[Path], out: Path, config: TrainConfig = TrainConfig(), log=print) -> SegNet:
+    """Train on the frames in ``data`` (one folder or several: e.g. one per asset tier) for
+    ``config.minutes``, from scratch or from ``config.init``; write ``out``."""
     torch.set_num_threads(config.threads)
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
-    frames = load_frames(data)
-    with_objects = np.flatnonzero(_IS_OBJECT[frames.label].any(axis=(1, 2)))
+    folders = [Path(data)] if isinstance(data, (str, Path)) else [Path(f) for f in data]
+    frames = load_frames(folders)
+    with_objects = np.flatnonzero([_IS_OBJECT[lab].any() for lab in frames.label])  # frame by frame: no N x H x W copy
     weights = torch.tensor(class_weights(frames.label, config.max_weight), dtype=torch.float32)
-    log(f"{len(frames)} frames ({len(with_objects)} with objects) from {data}")
-    net = SegNet(config.width)
+    log(f"{len(frames)} frames ({len(with_objects)} with objects) from {', '.join(map(str, folders))}")
+    net = read_segnet(config.init) if config.init else SegNet(config.width)
+    if config.init:
+        log(f"warm start from {config.init} (width {net.width})")
     opt = torch.optim.AdamW(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     n_crops = max(1, round(config.batch * (128 / config.crop) ** 2))
     budget_s = config.minutes * 60.0
     t0 = last_save = time.perf_counter()
     it, run_loss = 0, 0.0
-    meta = {"config": asdict(config), "data": str(data), "frames": len(frames)}
+    meta = {"config": asdict(config), "data": [str(f) for f in folders], "frames": len(frames)}
+    net = net.to(memory_format=torch.channels_last)  # about a fifth faster on one CPU thread
     net.train()
     while True:
         el = time.perf_counter() - t0
@@ -158,7 +172,7 @@ def train(data: Path, out: Path, config: TrainConfig = TrainConfig(), log=print)
         for g in opt.param_groups:
             g["lr"] = config.lr * (0.02 + 0.98 * 0.5 * (1 + math.cos(math.pi * el / budget_s)))
         x, y = _batch(frames, rng, n_crops, config.crop, config.object_crops, with_objects)
-        loss = F.cross_entropy(net(x), y, weight=weights)
+        loss = F.cross_entropy(net(x.contiguous(memory_format=torch.channels_last)), y, weight=weights)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()

@@ -42,6 +42,13 @@ class Grounder(Protocol):
     def __call__(self, kind: str, box: Box3D) -> tuple[str, str] | None: ...
 
 
+def _ground_all(grounder: Grounder, kind: str, boxes: list[Box3D]) -> list[tuple[str, str] | None]:
+    """Every box of one read grounded at once (a grounder with ``ground_all`` reads the scene
+    once per read; any other is asked box by box: the same answers)."""
+    many = getattr(grounder, "ground_all", None)
+    return list(many(kind, boxes)) if many is not None else [grounder(kind, b) for b in boxes]
+
+
 def _robust_box(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if len(points) < 10:
         return points.min(0), points.max(0)
@@ -57,17 +64,23 @@ class _Track:
     def __init__(self, tid: str, kind: str):
         self.id, self.kind = tid, kind
         self.labels: Counter = Counter()
+        self.label = ""  # the majority label (ties: the first name), updated with each detection
         self.points: list[np.ndarray] = []
         self.n_points = 0
         self.lo = self.hi = None
         self.views = 0
+        self.version = 0  # bumped whenever points arrive (keys the fused boxes of groups)
         self.view_sum = np.zeros(4)
         self.box: Box3D | None = None  # fused box, cached until new points arrive
         self.grounded: str | None = None  # the simulator id of the last read
 
-    @property
-    def label(self) -> str:
-        return min(self.labels.items(), key=lambda kv: (-kv[1], kv[0]))[0]
+    def vote(self, label: str) -> None:
+        self.labels[label] += 1
+        self.label = _majority(self.labels)
+
+
+def _majority(labels: Counter) -> str:
+    return min(labels.items(), key=lambda kv: (-kv[1], kv[0]))[0]
 
 
 class LearnedMemory:
@@ -81,6 +94,8 @@ class LearnedMemory:
         self.room_names = dict(room_names or {})
         self.grounder = grounder
         self._tracks: list[_Track] = []
+        self._by_label: dict[tuple[str, str], list[_Track]] = {}  # (kind, majority label) -> tracks, in order
+        self._group_boxes: dict[tuple, Box3D] = {}  # fused boxes of multi-track groups, by (id, version)s
         self._next = {"object": 0, "receptacle": 0}
         self._rng = np.random.default_rng(config.seed + 7919)
         self.n_frames = 0
@@ -88,6 +103,11 @@ class LearnedMemory:
         """Per kind, the tracks left out at its last read because nothing was at their place."""
 
     # ------------------------------------------------------------------ association
+    def _index(self) -> None:
+        self._by_label = {}
+        for t in self._tracks:
+            self._by_label.setdefault((t.kind, t.label), []).append(t)
+
     def add(self, detections: Iterable[Detection]) -> None:
         self.n_frames += 1
         taken: set[int] = set()
@@ -98,25 +118,31 @@ class LearnedMemory:
             lo, hi = _robust_box(pts)
             gap_m = self.config.object_gap_m if d.kind == "object" else self.config.receptacle_gap_m
             best, best_gap = None, gap_m
-            for i, t in enumerate(self._tracks):
-                if t.kind != d.kind or t.label != d.label or (d.kind == "object" and i in taken):
+            for t in self._by_label.get((d.kind, d.label), ()):  # in track order: ties go to the later one
+                if d.kind == "object" and id(t) in taken:
                     continue
                 g = _gap(lo, hi, t.lo, t.hi)
                 if g <= best_gap:
-                    best, best_gap = i, g
-            if best is None:
-                t = _Track(f"{d.kind}#{self._next[d.kind]}", d.kind)
+                    best, best_gap = t, g
+            new = best is None
+            if new:
+                best = _Track(f"{d.kind}#{self._next[d.kind]}", d.kind)
                 self._next[d.kind] += 1
-                self._tracks.append(t)
-                best = len(self._tracks) - 1
-                t.lo, t.hi = lo, hi
-            t = self._tracks[best]
-            taken.add(best)
+                self._tracks.append(best)
+                best.lo, best.hi = lo, hi
+            t = best
+            taken.add(id(t))
             t.lo, t.hi = np.minimum(t.lo, lo), np.maximum(t.hi, hi)
-            t.labels[d.label] += 1
+            before = t.label
+            t.vote(d.label)
+            if new:  # the last track: the end of its label's list
+                self._by_label.setdefault((t.kind, t.label), []).append(t)
+            elif t.label != before:  # a track changing its majority label: re-sort the lists
+                self._index()
             t.views += 1
             t.points.append(pts)
             t.n_points += len(pts)
+            t.version += 1
             t.box = None
             if d.viewpoint is not None:
                 t.view_sum[:3] += len(pts) * np.asarray(d.viewpoint, dtype=np.float64)
@@ -129,13 +155,12 @@ class LearnedMemory:
     def forget(self, kind: str, instance_id: str) -> None:
         """Drop the tracks of one instance: those grounded to ``instance_id`` at the last read
         or now, or whose track id it is (an object the agent just moved)."""
-        keep = []
-        for t in self._tracks:
-            gone = t.kind == kind and (t.id == instance_id or t.grounded == instance_id or
-                                       self._ground(t) == instance_id)
-            if not gone:
-                keep.append(t)
-        self._tracks = keep
+        mine = [t for t in self._tracks if t.kind == kind]
+        now = [None] * len(mine) if self.grounder is None else \
+            [None if g is None else g[0] for g in _ground_all(self.grounder, kind, [self._box(t) for t in mine])]
+        gone = {id(t) for t, g in zip(mine, now) if instance_id in (t.id, t.grounded, g)}
+        self._tracks = [t for t in self._tracks if id(t) not in gone]
+        self._index()
 
     # ------------------------------------------------------------------ reading
     def _box(self, t: _Track) -> Box3D:
@@ -143,39 +168,41 @@ class LearnedMemory:
             t.box = box_from_points(clean_points(np.concatenate(t.points), self.config))
         return t.box
 
-    def _ground(self, t: _Track) -> str | None:
-        if self.grounder is None:
-            return t.id
-        g = self.grounder(t.kind, self._box(t))
-        return None if g is None else g[0]
-
     def _groups(self, kind: str) -> dict[str, tuple[list[_Track], str]]:
         groups: dict[str, tuple[list[_Track], str]] = {}
         lost = 0
-        for t in self._tracks:
-            if t.kind != kind:
+        mine = [t for t in self._tracks if t.kind == kind]
+        found = [(t.id, "") for t in mine] if self.grounder is None else \
+            _ground_all(self.grounder, kind, [self._box(t) for t in mine])
+        for t, g in zip(mine, found):
+            if g is None:
+                t.grounded = None
+                lost += 1
                 continue
-            if self.grounder is None:
-                gid, room = t.id, ""
-            else:
-                g = self.grounder(kind, self._box(t))
-                if g is None:
-                    t.grounded = None
-                    lost += 1
-                    continue
-                gid, room = g
+            gid, room = g
             t.grounded = gid
             groups.setdefault(gid, ([], room))[0].append(t)
         self.ungrounded[kind] = lost
         return groups
 
+    def _group_box(self, tracks: list[_Track]) -> Box3D:
+        if len(tracks) == 1:
+            return self._box(tracks[0])
+        key = tuple((t.id, t.version) for t in tracks)
+        box = self._group_boxes.get(key)
+        if box is None:
+            if len(self._group_boxes) > 4 * max(16, len(self._tracks)):  # stale versions
+                self._group_boxes.clear()
+            box = self._group_boxes[key] = box_from_points(
+                clean_points(np.concatenate([p for t in tracks for p in t.points]), self.config))
+        return box
+
     def _fused(self, tracks: list[_Track]) -> tuple[Box3D, str, int, tuple[float, float, float] | None]:
         labels: Counter = Counter()
         for t in tracks:
             labels.update(t.labels)
-        label = min(labels.items(), key=lambda kv: (-kv[1], kv[0]))[0]
-        box = self._box(tracks[0]) if len(tracks) == 1 else box_from_points(
-            clean_points(np.concatenate([p for t in tracks for p in t.points]), self.config))
+        label = _majority(labels)
+        box = self._group_box(tracks)
         acc = sum((t.view_sum for t in tracks), np.zeros(4))
         view = tuple(float(v) for v in acc[:3] / acc[3]) if acc[3] > 0 else None
         return box, label, sum(t.views for t in tracks), view

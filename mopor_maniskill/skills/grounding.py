@@ -12,7 +12,7 @@ docs/design.md, "Learned perception".
 
 from __future__ import annotations
 
-import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -24,38 +24,60 @@ __all__ = ["PositionGrounder"]
 
 
 class PositionGrounder:
-    """Grounds perceived boxes to the simulator ids of ``env`` (positions read at each call)."""
+    """Grounds perceived boxes to the simulator ids of ``env`` (positions read at each call;
+    :meth:`ground_all` reads them once for many boxes: the learned memory's reads)."""
 
     def __init__(self, env, object_gap_m: float = 0.05, receptacle_margin_m: float = 0.2):
         self.env = env
         self.object_gap_m = float(object_gap_m)
         self.receptacle_margin_m = float(receptacle_margin_m)
+        self._receptacles = None  # the spec's receptacles as arrays (they do not move)
 
     def __call__(self, kind: str, box: Box3D) -> tuple[str, str] | None:
-        spec = self.env.unwrapped.episode_spec
-        c = np.asarray(box.center, dtype=float)
-        half = np.asarray(box.size, dtype=float) / 2
+        return self.ground_all(kind, [box])[0]
+
+    def ground_all(self, kind: str, boxes: Sequence[Box3D]) -> list[tuple[str, str] | None]:
+        """The grounding of each box of ``kind`` (the rule of the module docstring)."""
+        if kind not in ("object", "receptacle") or not boxes:
+            return [None] * len(boxes)
+        c = np.array([b.center for b in boxes], dtype=float).reshape(-1, 3)
+        half = np.array([b.size for b in boxes], dtype=float).reshape(-1, 3) / 2
         if kind == "object":
-            best, best_d = None, math.inf
-            for oid, p in self.env.unwrapped.object_positions().items():
-                o = spec.object(oid)
-                yaw = object_yaw(self.env, oid)
-                cy, sy = abs(math.cos(yaw)), abs(math.sin(yaw))
-                oh = np.array([cy * o.size[0] + sy * o.size[1], sy * o.size[0] + cy * o.size[1], o.size[2]]) / 2
-                gap = np.maximum(0.0, np.abs(c - np.asarray(p, float)) - half - oh)
-                if float(np.linalg.norm(gap)) <= self.object_gap_m:
-                    d = float(np.linalg.norm(c - np.asarray(p, float)))
-                    if d < best_d:
-                        best, best_d = (oid, ""), d
-            return best
-        if kind == "receptacle":
-            best, best_d = None, math.inf
-            m = self.receptacle_margin_m
-            for r in spec.receptacles:
-                lx, ly = r.pose.inverse_transform(float(c[0]), float(c[1]))
-                if abs(lx) <= r.size[0] / 2 + m and abs(ly) <= r.size[1] / 2 + m:
-                    d = math.hypot(c[0] - r.pose.x, c[1] - r.pose.y)
-                    if d < best_d:
-                        best, best_d = (r.id, r.room), d
-            return best
-        return None
+            return self._objects(c, half)
+        return self._receptacles_at(c)
+
+    def _objects(self, c: np.ndarray, half: np.ndarray) -> list[tuple[str, str] | None]:
+        u = self.env.unwrapped
+        spec = u.episode_spec
+        pos = u.object_positions()
+        if not pos:
+            return [None] * len(c)
+        ids = list(pos)
+        p = np.array([pos[i] for i in ids], dtype=float)
+        size = np.array([spec.object(i).size for i in ids], dtype=float)
+        yaw = np.array([object_yaw(self.env, i) for i in ids])
+        cy, sy = np.abs(np.cos(yaw)), np.abs(np.sin(yaw))
+        oh = np.stack([cy * size[:, 0] + sy * size[:, 1], sy * size[:, 0] + cy * size[:, 1], size[:, 2]], 1) / 2
+        d = c[:, None, :] - p[None]  # boxes x objects x 3
+        gap = np.maximum(0.0, np.abs(d) - half[:, None, :] - oh[None])
+        near = np.linalg.norm(gap, axis=2) <= self.object_gap_m
+        dist = np.where(near, np.linalg.norm(d, axis=2), np.inf)
+        best = dist.argmin(axis=1)  # the nearest centre; ties: the first object
+        return [(ids[int(j)], "") if near[k, j] else None for k, j in enumerate(best)]
+
+    def _receptacles_at(self, c: np.ndarray) -> list[tuple[str, str] | None]:
+        if self._receptacles is None:
+            recs = list(self.env.unwrapped.episode_spec.receptacles)
+            self._receptacles = (recs, np.array([[r.pose.x, r.pose.y, r.pose.yaw, r.size[0], r.size[1]] for r in recs],
+                                                dtype=float).reshape(-1, 5))
+        recs, a = self._receptacles
+        if not recs:
+            return [None] * len(c)
+        m = self.receptacle_margin_m
+        dx, dy = c[:, 0:1] - a[None, :, 0], c[:, 1:2] - a[None, :, 1]  # boxes x receptacles
+        co, si = np.cos(a[:, 2]), np.sin(a[:, 2])
+        lx, ly = co * dx + si * dy, -si * dx + co * dy
+        inside = (np.abs(lx) <= a[:, 3] / 2 + m) & (np.abs(ly) <= a[:, 4] / 2 + m)
+        dist = np.where(inside, np.hypot(dx, dy), np.inf)
+        best = dist.argmin(axis=1)
+        return [(recs[int(j)].id, recs[int(j)].room) if inside[k, j] else None for k, j in enumerate(best)]

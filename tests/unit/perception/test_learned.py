@@ -155,3 +155,89 @@ def test_shipped_weights_load_and_fit_the_budget():
     assert net.n_classes == N_CLASSES
     f = frame(np.full((H, W), 2.0))
     assert segment(net, f).classes.shape == (H, W)
+
+
+def test_a_track_that_changes_its_majority_label_is_found_by_the_new_one():
+    mem = LearnedMemory(PerceptionConfig(mode="learned"))
+    for label in ("apple", "orange", "orange"):  # one object, labelled apple once, orange twice
+        mem.add([det(label, (1, 0, 0.5))])
+    mem.add([det("orange", (1.01, 0, 0.5))])  # joins it: its majority label is now orange
+    objs = mem.objects()
+    assert [(o.label, o.n_views) for o in objs] == [("apple", 1), ("orange", 3)]
+
+
+def test_a_grounded_group_box_follows_new_points():
+    mem = LearnedMemory(PerceptionConfig(mode="learned"), grounder=lambda kind, box: ("apple_7", ""))
+    mem.add([det("apple", (1, 0, 0.5))])
+    mem.add([det("orange", (1, 0, 0.5))])  # two tracks, one object
+    first = mem.objects()[0].box
+    assert mem.objects()[0].box == first  # read again: the same box
+    mem.add([det("apple", (1.04, 0, 0.5), n=40)])  # more of it, further along x
+    assert mem.objects()[0].box.center[0] > first.center[0] + 0.005
+
+
+def _grounding_env(objects, receptacles):
+    """A stand-in env: ``objects`` {id: (position, size, yaw)}, ``receptacles`` (id, room, x, y, yaw, sx, sy)."""
+    from mopor_maniskill.core.episode import Pose2D
+
+    def quat(yaw):  # wxyz of a rotation about z
+        return SimpleNamespace(q=np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]))
+
+    spec = SimpleNamespace(
+        object=lambda oid: SimpleNamespace(size=objects[oid][1]),
+        receptacles=[SimpleNamespace(id=r[0], room=r[1], pose=Pose2D(r[2], r[3], r[4]), size=(r[5], r[6], 0.8))
+                     for r in receptacles])
+    u = SimpleNamespace(episode_spec=spec, object_positions=lambda: {k: np.asarray(v[0], float) for k, v in objects.items()},
+                        scene_builder=SimpleNamespace(objects={k: SimpleNamespace(_objs=[SimpleNamespace(pose=quat(v[2]))])
+                                                               for k, v in objects.items()}))
+    return SimpleNamespace(unwrapped=u)
+
+
+def test_position_grounder_grounds_many_boxes_as_one_by_one():
+    from mopor_maniskill.skills.grounding import PositionGrounder
+
+    env = _grounding_env({"mug_0": ((1.0, 0.0, 0.8), (0.1, 0.1, 0.12), 0.0),
+                          "pen_0": ((1.12, 0.0, 0.8), (0.3, 0.02, 0.02), np.pi / 2),  # long along y
+                          "box_0": ((3.0, 2.0, 0.4), (0.2, 0.2, 0.2), 0.3)},
+                         [("table_0", "kitchen", 1.0, 0.0, 0.0, 1.2, 0.6), ("sofa_0", "living", 3.0, 2.0, np.pi / 2, 2.0, 0.8)])
+    g = PositionGrounder(env)
+    boxes = [Box3D((1.0, 0.0, 0.8), (0.08, 0.08, 0.1), 0.0),  # on the mug
+             Box3D((1.12, 0.13, 0.8), (0.02, 0.02, 0.02), 0.0),  # the pen's end: along y, 13 cm from its centre
+             Box3D((1.3, 0.0, 0.8), (0.02, 0.02, 0.02), 0.0),  # nothing within 5 cm
+             Box3D((3.0, 2.0, 0.45), (0.1, 0.1, 0.1), 0.0)]
+    assert g.ground_all("object", boxes) == [("mug_0", ""), ("pen_0", ""), None, ("box_0", "")]
+    assert [g("object", b) for b in boxes] == g.ground_all("object", boxes)
+    recs = [Box3D((1.5, 0.2, 0.4), (0.2, 0.2, 0.2), 0.0),  # in the table's footprint grown by 20 cm
+            Box3D((3.3, 3.0, 0.4), (0.2, 0.2, 0.2), 0.0),  # the sofa runs along y
+            Box3D((1.0, 0.6, 0.4), (0.2, 0.2, 0.2), 0.0)]  # 30 cm beside the table: 10 cm past the margin
+    assert g.ground_all("receptacle", recs) == [("table_0", "kitchen"), ("sofa_0", "living"), None]
+    assert g.ground_all("wall", recs) == [None] * 3 and g.ground_all("object", []) == []
+
+
+def _frames_folder(folder, seed: int, n: int = 3):
+    rng = np.random.default_rng(seed)
+    folder.mkdir()
+    label = np.zeros((n, 64, 64), np.uint8)
+    label[:, 20:30, 20:30] = APPLE
+    np.savez_compressed(folder / "a.npz", rgb=rng.integers(0, 255, (n, 64, 64, 3)).astype(np.uint8),
+                        depth=rng.uniform(0.5, 3.0, (n, 64, 64)).astype(np.float16), label=label)
+    return folder
+
+
+def test_training_pools_folders_and_warm_starts(tmp_path, weights):
+    from mopor_maniskill.perception.segnet import read_segnet
+    from mopor_maniskill.perception.segnet_train import TrainConfig, load_frames, train
+
+    a, b = _frames_folder(tmp_path / "primitive", 1), _frames_folder(tmp_path / "real", 2, n=2)
+    assert len(load_frames([a, b])) == 5 and len(load_frames(a)) == 3
+    out = tmp_path / "w.pt"
+    cfg = TrainConfig(minutes=0.01, batch=1, crop=32, width=12, init=str(weights))  # the start's width (4) wins
+    train([a, b], out, cfg, log=lambda m: None)
+    ckpt = torch.load(out, weights_only=True)
+    assert ckpt["meta"]["data"] == [str(a), str(b)] and ckpt["meta"]["frames"] == 5
+    assert ckpt["meta"]["iterations"] >= 1
+    assert read_segnet(out).width == 4
+    start, trained = read_segnet(weights).state_dict(), read_segnet(out).state_dict()
+    assert any(not torch.equal(start[k], trained[k]) for k in start)  # it trained from the start weights
+    with pytest.raises(FileNotFoundError):
+        load_frames([a, tmp_path / "missing"])
