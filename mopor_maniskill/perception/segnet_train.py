@@ -1,8 +1,9 @@
-"""Training the segmenter (:class:`~.segnet.SegNet`) from scratch on labelled frames.
+"""Training the segmenter (:class:`~.segnet.SegNet`) on labelled frames, from scratch or warm.
 
 Frames come from ``mopor perception data`` (one ``.npz`` per episode: rgb, depth, label). Each
 batch holds ``crop`` x ``crop`` crops, most of them centred near an object pixel (objects
-cover a fraction of a percent of the pixels; a marker 4-20 px), the rest anywhere; crops are
+cover a fraction of a percent of the pixels; a marker 4-20 px; the category of the centre is
+drawn uniformly among the frame's object categories), the rest anywhere; crops are
 flipped left-right at random and their brightness jittered. The loss is cross-entropy with
 class weights ``freq ** -0.5`` (normalised to a pixel mean of 1, capped at ``max_weight``), so
 small classes count without drowning the background. The learning rate follows a cosine over
@@ -41,7 +42,8 @@ class TrainConfig:
     crop: int = 64
     """Crop side (pixels)."""
     object_crops: float = 0.7
-    """Share of the crops centred near an object pixel."""
+    """Share of the crops centred near an object pixel (of an object category of the frame
+    drawn uniformly, so a small object is as likely a centre as a large one)."""
     lr: float = 3e-3
     """Peak AdamW learning rate."""
     weight_decay: float = 1e-4
@@ -114,7 +116,9 @@ def _batch(frames: Frames, rng: np.random.Generator, n: int, crop: int, object_s
     for k in range(n):
         if len(with_objects) and rng.random() < object_share:
             i = int(with_objects[rng.integers(len(with_objects))])
-            rr, cc = np.nonzero(_IS_OBJECT[frames.label[i]])
+            lab = frames.label[i]
+            present = np.unique(lab[_IS_OBJECT[lab]])
+            rr, cc = np.nonzero(lab == present[rng.integers(len(present))])  # each object category alike: small ones too
             j = int(rng.integers(len(rr)))
             r0 = int(np.clip(rr[j] - crop // 2 + rng.integers(-crop // 3, crop // 3 + 1), 0, H - crop))
             c0 = int(np.clip(cc[j] - crop // 2 + rng.integers(-crop // 3, crop // 3 + 1), 0, W - crop))
