@@ -6,8 +6,8 @@
   masked pixels are back-projected into world points; boxes are fitted after fusing views
   (:mod:`mopor_maniskill.perception.fusion`).
 - ``learned``: labels from the learned segmenter (:mod:`.segnet`) on RGB-D, instances from its
-  class masks split by 3D clustering (DBSCAN of the back-projected pixels of each class); the
-  segment table is not read. Detections carry no instance id: the learned memory
+  class masks split at depth edges (image neighbours of one class whose back-projected points
+  lie close: :func:`split_instances`); the segment table is not read. Detections carry no instance id: the learned memory
   (:mod:`.tracks`) associates them across views.
 
 Noise stands in for a learned detector: each instance in each frame is dropped with
@@ -24,7 +24,7 @@ import numpy as np
 
 from mopor_maniskill.core.boxes import Box3D
 
-from .frames import CameraFrame, backproject
+from .frames import CameraFrame, backproject, pixel_rays
 
 __all__ = ["MODES", "Detection", "PerceptionConfig", "PerceptionError", "SegmentLabel", "detect", "detect_learned",
            "split_instances"]
@@ -168,46 +168,84 @@ def detect(frame: CameraFrame, segment_table: Mapping[int, SegmentLabel], config
     return out
 
 
+_NEIGHBOURS = tuple((dr, dc) for dr in range(3) for dc in range(-2, 3) if (dr, dc) > (0, 0))
+"""Pixel offsets (half of a 5 x 5 window) whose pairs :func:`split_instances` may join: a gap of
+one pixel (a low-confidence or thin occluding pixel) does not part an instance."""
+
+
 def split_instances(frame: CameraFrame, classes: np.ndarray, config: PerceptionConfig,
                     confidence: np.ndarray | None = None) -> list[Detection]:
-    """Detections from a per-pixel class map: each class's pixels (with a depth return within
-    ``max_depth_m`` and, given ``confidence``, at least ``min_confidence``) in connected
-    image regions of at least ``min_pixels`` pixels, back-projected and split by DBSCAN
-    (radius ``instance_eps_m``, or three pixel spacings at the mask's median depth where that
-    is more) into instances of at least ``min_pixels`` points; ``instance_id`` and ``room``
-    stay empty."""
-    from scipy import ndimage
+    """Detections from a per-pixel class map: the pixels of each class (with a depth return
+    within ``max_depth_m`` and, given ``confidence``, at least ``min_confidence``) are joined to
+    the pixels of the same class up to two rows or columns away whose back-projected points lie within
+    ``instance_eps_m`` of theirs, or three pixel spacings at the nearer depth where that is more
+    (a depth edge parts two objects of one class that touch in the image); every connected
+    group of at least ``min_pixels`` pixels is one instance, its world points the detection's.
+    ``instance_id`` and ``room`` stay empty. One graph per frame: no clustering per class."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
 
-    from .classes import BACKGROUND, CLASS_NAMES, class_kind
-    from .dbscan import dbscan_labels
+    from .classes import CLASS_NAMES, class_kind
 
-    viewpoint = tuple(float(v) for v in frame.camera_position)
-    valid = (frame.depth_m > 0) & (frame.depth_m <= config.max_depth_m)
+    kinds = _class_kinds(len(CLASS_NAMES), class_kind)
+    depth = np.asarray(frame.depth_m, dtype=np.float64)
+    cls = np.asarray(classes, dtype=np.int64)
+    valid = (depth > 0) & (depth <= config.max_depth_m) & (cls > 0) & (cls < len(CLASS_NAMES))
     if confidence is not None:
         valid &= confidence >= config.min_confidence
+    valid &= kinds[np.clip(cls, 0, len(CLASS_NAMES) - 1)] > 0
+    H, W = cls.shape
+    idx = np.flatnonzero(valid)
+    if len(idx) < config.min_pixels:
+        return []
+    rows, cols = np.divmod(idx, W)
+    z = depth.reshape(-1)[idx]
+    cam = pixel_rays(frame, rows.astype(float), cols.astype(float)) * z[:, None]
+    node = np.full(H * W, -1, dtype=np.int64)
+    node[idx] = np.arange(len(idx))
+    node = node.reshape(H, W)
+    lab = np.where(valid, cls, 0)
+    fx = float(frame.intrinsic[0, 0])
+    src, dst = [], []
+    for dr, dc in _NEIGHBOURS:
+        c0, c1 = max(0, -dc), W - max(0, dc)
+        a = node[:H - dr, c0:c1]
+        b = node[dr:, c0 + dc:c1 + dc]
+        same = (a >= 0) & (b >= 0) & (lab[:H - dr, c0:c1] == lab[dr:, c0 + dc:c1 + dc])
+        ia, ib = a[same], b[same]
+        gap = np.linalg.norm(cam[ia] - cam[ib], axis=1)
+        near = gap <= np.maximum(config.instance_eps_m, 3.0 * np.minimum(z[ia], z[ib]) / fx)
+        src.append(ia[near])
+        dst.append(ib[near])
+    s, d = np.concatenate(src), np.concatenate(dst)
+    graph = coo_matrix((np.ones(len(s), dtype=bool), (s, d)), shape=(len(idx), len(idx)))
+    _, comp = connected_components(graph, directed=False)
+    sizes = np.bincount(comp)
+    big = np.flatnonzero(sizes >= config.min_pixels)
+    if len(big) == 0:
+        return []
+    R, t = frame.extrinsic[:, :3], frame.extrinsic[:, 3]
+    world = (cam - t) @ R
+    first = np.full(len(sizes), len(idx), dtype=np.int64)
+    np.minimum.at(first, comp, np.arange(len(idx)))
+    node_class = cls.reshape(-1)[idx]
+    viewpoint = tuple(float(v) for v in frame.camera_position)
     out: list[Detection] = []
-    for k in np.unique(classes[valid]).tolist():
-        if k == BACKGROUND:
-            continue
-        kind = class_kind(int(k))
-        if kind == "background":
-            continue
-        mask = valid & (classes == k)
-        regions, n = ndimage.label(mask)
-        if n > 1:  # specks smaller than an instance are left out before clustering
-            sizes = np.bincount(regions.reshape(-1), minlength=n + 1)
-            mask &= (sizes >= config.min_pixels)[regions]
-        if int(mask.sum()) < config.min_pixels:
-            continue
-        pts = backproject(frame, mask)
-        # neighbouring pixels lie z / f apart: far masks get a radius that still joins them
-        spacing = float(np.median(frame.depth_m[mask])) / float(frame.intrinsic[0, 0])
-        lab = dbscan_labels(pts, max(config.instance_eps_m, 3.0 * spacing), 3)
-        for c in np.unique(lab[lab >= 0]).tolist():
-            sel = pts[lab == c]
-            if len(sel) >= config.min_pixels:
-                out.append(Detection(kind, "", CLASS_NAMES[int(k)], "", len(sel), points=sel, viewpoint=viewpoint))
+    for c in sorted(big.tolist(), key=lambda c: (int(node_class[first[c]]), int(first[c]))):  # by class, then image order
+        k = int(node_class[first[c]])
+        sel = world[comp == c]
+        out.append(Detection(class_kind(k), "", CLASS_NAMES[k], "", len(sel), points=sel, viewpoint=viewpoint))
     return out
+
+
+_KINDS: dict[int, np.ndarray] = {}
+
+
+def _class_kinds(n: int, class_kind) -> np.ndarray:
+    """Per class: 1 object, 2 receptacle, 0 background."""
+    if n not in _KINDS:
+        _KINDS[n] = np.array([{"object": 1, "receptacle": 2}.get(class_kind(k), 0) for k in range(n)], dtype=np.int64)
+    return _KINDS[n]
 
 
 def detect_learned(frame: CameraFrame, config: PerceptionConfig) -> list[Detection]:

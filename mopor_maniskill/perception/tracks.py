@@ -72,6 +72,7 @@ class _Track:
         self.version = 0  # bumped whenever points arrive (keys the fused boxes of groups)
         self.view_sum = np.zeros(4)
         self.box: Box3D | None = None  # fused box, cached until new points arrive
+        self.rough: Box3D | None = None  # the box of (lo, hi), cached likewise
         self.grounded: str | None = None  # the simulator id of the last read
 
     def vote(self, label: str) -> None:
@@ -85,7 +86,9 @@ def _majority(labels: Counter) -> str:
 
 class LearnedMemory:
     """Fuses learned-mode detections of one phase; the same reading interface as
-    :class:`~.fusion.SceneMemory` (``add``, ``forget``, ``seen``, ``objects``, ``receptacles``)."""
+    :class:`~.fusion.SceneMemory` (``add``, ``forget``, ``seen``, ``objects``, ``receptacles``,
+    ``rough_boxes``). A read grounds all tracks of a kind in one grounder call; fused boxes are
+    cached per track and per group of tracks until new points arrive."""
 
     def __init__(self, config: PerceptionConfig, articulated: Iterable[str] = (),
                  room_names: Mapping[str, str] | None = None, grounder: Grounder | None = None):
@@ -143,7 +146,7 @@ class LearnedMemory:
             t.points.append(pts)
             t.n_points += len(pts)
             t.version += 1
-            t.box = None
+            t.box = t.rough = None
             if d.viewpoint is not None:
                 t.view_sum[:3] += len(pts) * np.asarray(d.viewpoint, dtype=np.float64)
                 t.view_sum[3] += len(pts)
@@ -206,6 +209,20 @@ class LearnedMemory:
         acc = sum((t.view_sum for t in tracks), np.zeros(4))
         view = tuple(float(v) for v in acc[:3] / acc[3]) if acc[3] > 0 else None
         return box, label, sum(t.views for t in tracks), view
+
+    def rough_boxes(self, kind: str = "object") -> list[Box3D]:
+        """A box per track of ``kind`` that grounds to something, cheaply: the union of its
+        detections' robust boxes (no outlier removal, no clustering), for planning the next
+        views while the views come in (as :meth:`.fusion.SceneMemory.rough_boxes`); tracks
+        that ground to nothing (false detections) are left out."""
+        mine = [t for t in self._tracks if t.kind == kind]
+        for t in mine:
+            if t.rough is None:
+                t.rough = box_from_points(np.stack([t.lo, t.hi]))
+        boxes = [t.rough for t in mine]
+        if self.grounder is None:
+            return boxes
+        return [b for b, g in zip(boxes, _ground_all(self.grounder, kind, boxes)) if g is not None]
 
     def seen(self, kind: str) -> set[str]:
         return set(self._groups(kind))

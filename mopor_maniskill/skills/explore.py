@@ -243,7 +243,7 @@ def explore(ctx: SkillContext, spin_headings: int = 8, open_containers: bool = T
         if not ctx.perceivers:
             return []
         memory = ctx.perceivers[0].memory
-        rough = getattr(memory, "rough_boxes", None)  # a learned memory has only its fused entries
+        rough = getattr(memory, "rough_boxes", None)  # both memories have them: cheap boxes while views come in
         return rough() if rough is not None else [e.box for e in memory.objects()]
 
     def complete(rec, surface_ids, geodesics=None):

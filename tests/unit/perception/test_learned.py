@@ -68,6 +68,17 @@ def test_touching_masks_at_different_depths_are_split():
     assert len(dets) == 2
 
 
+def test_a_one_pixel_gap_does_not_part_an_instance_but_a_wide_one_does():
+    depth = np.full((H, W), 3.0)
+    classes = np.zeros((H, W), int)
+    classes[30:36, 10:16] = APPLE
+    classes[30:36, 17:23] = APPLE  # one column of background between: one apple, a thin occluder
+    classes[30:36, 40:46] = APPLE  # far off in the image: another
+    depth[classes == APPLE] = 2.0
+    dets = split_instances(frame(depth), classes, PerceptionConfig(mode="learned"))
+    assert sorted(d.pixels for d in dets) == [36, 72]
+
+
 @pytest.fixture(scope="module")
 def weights(tmp_path_factory):
     torch.manual_seed(0)
@@ -241,3 +252,12 @@ def test_training_pools_folders_and_warm_starts(tmp_path, weights):
     assert any(not torch.equal(start[k], trained[k]) for k in start)  # it trained from the start weights
     with pytest.raises(FileNotFoundError):
         load_frames([a, tmp_path / "missing"])
+
+
+def test_rough_boxes_leave_out_false_detections():
+    mem = LearnedMemory(PerceptionConfig(mode="learned"),
+                        grounder=lambda kind, box: ("apple_7", "") if abs(box.center[0] - 1.0) < 0.2 else None)
+    mem.add([det("apple", (1, 0, 0.5)), det("mug", (4, 0, 0.5))])  # the mug: nothing there
+    rough = mem.rough_boxes()
+    assert len(rough) == 1 and abs(rough[0].center[0] - 1.0) < 0.02 and max(rough[0].size) < 0.07
+    assert len(LearnedMemory(PerceptionConfig(mode="learned")).rough_boxes()) == 0
