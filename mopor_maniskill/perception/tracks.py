@@ -7,11 +7,13 @@ label is the detection's label and whose box (the union of its detections' robus
 ``receptacle_gap_m`` of the detection's robust box, the closest one; else it opens a new track.
 In one frame an object track takes at most one detection (two apples side by side stay two).
 
-Grounding (the one step that maps perception to the simulator; see
-docs/design.md, "Learned perception"): the skills act on simulator ids (pick, place, the scorer), so when the memory is
-read each track's fused box is handed to a ``grounder`` (from the skills layer) that returns
-the id of the simulator object or receptacle at that place, by position only, or None (a false
-detection: the track is left out and counted in :attr:`LearnedMemory.ungrounded`). Tracks that
+Grounding (the one step that maps perception to the simulator; see docs/design.md, "Learned
+perception"): the skills act on simulator ids (pick, place, the scorer), so when the memory is
+read each track's rough box (the union of its detections' robust boxes: cheap, and no outlier
+removal or clustering is spent on a false detection) is handed to a ``grounder`` (from the
+skills layer) that returns the id of the simulator object or receptacle at that place, by
+position only, or None (a false detection: the track is left out and counted in
+:attr:`LearnedMemory.ungrounded`); all tracks of a kind in one call per read. Tracks that
 ground to one id are one entry: their points are pooled and their label is the majority vote
 over all their views (a view labelled wrongly opens its own track, and the vote undoes it).
 Labels always come from the network, never from the simulator. Without a grounder the entries
@@ -160,12 +162,18 @@ class LearnedMemory:
         or now, or whose track id it is (an object the agent just moved)."""
         mine = [t for t in self._tracks if t.kind == kind]
         now = [None] * len(mine) if self.grounder is None else \
-            [None if g is None else g[0] for g in _ground_all(self.grounder, kind, [self._box(t) for t in mine])]
+            [None if g is None else g[0] for g in _ground_all(self.grounder, kind, [self._rough(t) for t in mine])]
         gone = {id(t) for t, g in zip(mine, now) if instance_id in (t.id, t.grounded, g)}
         self._tracks = [t for t in self._tracks if id(t) not in gone]
         self._index()
 
     # ------------------------------------------------------------------ reading
+    @staticmethod
+    def _rough(t: _Track) -> Box3D:
+        if t.rough is None:
+            t.rough = box_from_points(np.stack([t.lo, t.hi]))
+        return t.rough
+
     def _box(self, t: _Track) -> Box3D:
         if t.box is None:
             t.box = box_from_points(clean_points(np.concatenate(t.points), self.config))
@@ -176,7 +184,7 @@ class LearnedMemory:
         lost = 0
         mine = [t for t in self._tracks if t.kind == kind]
         found = [(t.id, "") for t in mine] if self.grounder is None else \
-            _ground_all(self.grounder, kind, [self._box(t) for t in mine])
+            _ground_all(self.grounder, kind, [self._rough(t) for t in mine])  # no fusing of false tracks
         for t, g in zip(mine, found):
             if g is None:
                 t.grounded = None
@@ -216,10 +224,7 @@ class LearnedMemory:
         views while the views come in (as :meth:`.fusion.SceneMemory.rough_boxes`); tracks
         that ground to nothing (false detections) are left out."""
         mine = [t for t in self._tracks if t.kind == kind]
-        for t in mine:
-            if t.rough is None:
-                t.rough = box_from_points(np.stack([t.lo, t.hi]))
-        boxes = [t.rough for t in mine]
+        boxes = [self._rough(t) for t in mine]
         if self.grounder is None:
             return boxes
         return [b for b, g in zip(boxes, _ground_all(self.grounder, kind, boxes)) if g is not None]
