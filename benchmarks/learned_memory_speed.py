@@ -78,7 +78,8 @@ def main() -> None:
         mem.add(dets)
         t_add += time.perf_counter() - t
         t = time.perf_counter()
-        mem.rough_boxes()
+        rough = getattr(mem, "rough_boxes", None)  # as the exploration reads it (older memories: objects())
+        rough() if rough is not None else mem.objects()
         t_rough += time.perf_counter() - t
         if (v + 1) % a.read_every == 0:
             t = time.perf_counter()
