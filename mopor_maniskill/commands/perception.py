@@ -172,9 +172,9 @@ class EvalArgs:
     """An instance is found when predicted pixels of its class cover this fraction of it."""
     frames: int = 0
     """Use at most this many frames per folder (0: all)."""
-    min_confidence: float = 0.4
+    min_confidence: tuple[float, ...] = (0.4,)
     """Pixels whose class has a lower softmax probability count as background (learned
-    perception's PerceptionConfig.min_confidence)."""
+    perception's PerceptionConfig.min_confidence); several values: one row block each."""
 
 
 def _eval(args: EvalArgs) -> int:

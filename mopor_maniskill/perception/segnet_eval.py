@@ -79,9 +79,14 @@ class SegScores:
 
 
 def _predict(net: SegNet, rgb: np.ndarray, depth: np.ndarray, min_confidence: float = 0.0) -> np.ndarray:
+    return _predict_all(net, rgb, depth, (min_confidence,))[0]
+
+
+def _predict_all(net: SegNet, rgb: np.ndarray, depth: np.ndarray, min_confidence: Sequence[float]) -> list[np.ndarray]:
+    """The classes of a frame at each confidence threshold (one forward pass)."""
     with torch.inference_mode():
         conf, cls = torch.softmax(net(frame_input(rgb, depth.astype(np.float32))), 1)[0].max(0)
-    return torch.where(conf >= min_confidence, cls, 0).numpy()
+    return [torch.where(conf >= c, cls, 0).numpy() for c in min_confidence]
 
 
 def score_frames(pred: np.ndarray, label: np.ndarray, instance: np.ndarray, scores: SegScores,
@@ -124,10 +129,12 @@ def _frame_time_s(net: SegNet, rgb: np.ndarray, depth: np.ndarray, repeats: int 
 
 
 def evaluate_folders(folders: Sequence[Path], weights: Path | None, out: Path, min_pixels: Sequence[int],
-                     cover: float, max_frames: int = 0, min_confidence: float = 0.0, log=print) -> list[dict]:
+                     cover: float, max_frames: int = 0, min_confidence: float | Sequence[float] = 0.0,
+                     log=print) -> list[dict]:
     """Score every folder of held-out frames; print a table, write the per-category CSV.
     Pixels whose class has a softmax probability below ``min_confidence`` count as background
-    (as in learned perception)."""
+    (as in learned perception); several thresholds: one block of rows each (one forward pass)."""
+    confs = (float(min_confidence),) if isinstance(min_confidence, (int, float)) else tuple(map(float, min_confidence))
     torch.set_num_threads(1)
     net = load_segnet(weights)
     rows: list[dict] = []
@@ -135,7 +142,7 @@ def evaluate_folders(folders: Sequence[Path], weights: Path | None, out: Path, m
         files = sorted(p for p in Path(folder).glob("*.npz") if not p.name.endswith(".tmp.npz"))
         if not files:
             raise FileNotFoundError(f"no .npz frames in {folder} (render them: mopor perception data)")
-        sets = [SegScores(int(m)) for m in min_pixels]
+        sets = {(c, int(m)): SegScores(int(m)) for c in confs for m in min_pixels}
         n, side, sample, t_pred = 0, 0, None, 0.0
         for f in files:
             with np.load(f) as d:
@@ -144,23 +151,23 @@ def evaluate_folders(folders: Sequence[Path], weights: Path | None, out: Path, m
                 if max_frames and n >= max_frames:
                     break
                 t = time.perf_counter()
-                pred = _predict(net, rgb[i], depth[i], min_confidence)
+                preds = dict(zip(confs, _predict_all(net, rgb[i], depth[i], confs)))
                 t_pred += time.perf_counter() - t
-                for s in sets:
-                    score_frames(pred, label[i], inst[i], s, cover)
+                for (c, _m), s in sets.items():
+                    score_frames(preds[c], label[i], inst[i], s, cover)
                 n += 1
                 side, sample = label.shape[1], (rgb[i], depth[i])
         frame_s = _frame_time_s(net, *sample) if sample is not None else float("nan")
         log(f"\n{folder}: {n} frames at {side} px; frame time on one core {frame_s * 1000:.0f} ms "
             f"(mean over the run {t_pred / max(n, 1) * 1000:.0f} ms)")
-        for s in sets:
-            log(f"  min_pixels {s.min_pixels}: objects recall {s.pooled('object').recall:.3f} precision "
+        for (conf, _m), s in sets.items():
+            log(f"  min_confidence {conf:g}, min_pixels {s.min_pixels}: objects recall {s.pooled('object').recall:.3f} precision "
                 f"{s.pooled('object').precision:.3f} mIoU {s.mean_iou('object'):.3f} | receptacles recall "
                 f"{s.pooled('receptacle').recall:.3f} precision {s.pooled('receptacle').precision:.3f} "
                 f"mIoU {s.mean_iou('receptacle'):.3f}")
             iou = s.iou()
             base = {"data": str(folder), "px": side, "frames": n, "min_pixels": s.min_pixels, "cover": cover,
-                    "min_confidence": min_confidence,
+                    "min_confidence": conf,
                     "frame_ms": round(frame_s * 1000, 1)}
             for kind in ("object", "receptacle"):
                 p = s.pooled(kind)
@@ -174,8 +181,8 @@ def evaluate_folders(folders: Sequence[Path], weights: Path | None, out: Path, m
                 rows.append(base | {"category": CLASS_NAMES[k], "kind": class_kind(k), "instances": c.n_instances,
                                     "recall": c.recall, "predicted": c.n_predicted, "precision": c.precision,
                                     "iou": iou[k]})
-        s = sets[0]
-        log(f"  per category (min_pixels {s.min_pixels}): category instances recall precision IoU")
+        (c0, _m), s = next(iter(sets.items()))
+        log(f"  per category (min_confidence {c0:g}, min_pixels {s.min_pixels}): category instances recall precision IoU")
         iou = s.iou()
         for k in range(1, N_CLASSES):
             c = s.categories[k]

@@ -231,7 +231,8 @@ def _frames_folder(folder, seed: int, n: int = 3):
     label = np.zeros((n, 64, 64), np.uint8)
     label[:, 20:30, 20:30] = APPLE
     np.savez_compressed(folder / "a.npz", rgb=rng.integers(0, 255, (n, 64, 64, 3)).astype(np.uint8),
-                        depth=rng.uniform(0.5, 3.0, (n, 64, 64)).astype(np.float16), label=label)
+                        depth=rng.uniform(0.5, 3.0, (n, 64, 64)).astype(np.float16), label=label,
+                        instance=(label > 0).astype(np.uint16))
     return folder
 
 
@@ -261,3 +262,15 @@ def test_rough_boxes_leave_out_false_detections():
     rough = mem.rough_boxes()
     assert len(rough) == 1 and abs(rough[0].center[0] - 1.0) < 0.02 and max(rough[0].size) < 0.07
     assert len(LearnedMemory(PerceptionConfig(mode="learned")).rough_boxes()) == 0
+
+
+def test_evaluation_scores_each_confidence_threshold_from_one_pass(tmp_path, weights):
+    from mopor_maniskill.perception.segnet_eval import evaluate_folders
+
+    folder = _frames_folder(tmp_path / "heldout", 3)
+    rows = evaluate_folders([folder], weights, tmp_path / "e.csv", (4,), 0.5, min_confidence=(0.0, 0.99),
+                            log=lambda m: None)
+    pooled = {r["min_confidence"]: r for r in rows if r["category"] == "ALL objects"}
+    assert set(pooled) == {0.0, 0.99} and pooled[0.0]["instances"] == pooled[0.99]["instances"] == 3
+    assert pooled[0.99]["predicted"] <= pooled[0.0]["predicted"]  # a stricter threshold predicts less
+    assert (tmp_path / "e.csv").read_text().count("ALL objects") == 2
