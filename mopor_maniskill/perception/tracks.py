@@ -7,8 +7,9 @@ label is the detection's label and whose box (the union of its detections' robus
 ``receptacle_gap_m`` of the detection's robust box, the closest one; else it opens a new track.
 In one frame an object track takes at most one detection (two apples side by side stay two).
 
-Grounding (the one step that maps perception to the simulator; see docs/design.md, "Learned
-perception"): the skills act on simulator ids (pick, place, the scorer), so when the memory is
+Grounding (the one step that maps perception to the simulator; see
+docs/design.md, "Learned perception"): the skills act on simulator ids (pick, place, the
+scorer), so when the memory is
 read each track's rough box (the union of its detections' robust boxes: cheap, and no outlier
 removal or clustering is spent on a false detection) is handed to a ``grounder`` (from the
 skills layer) that returns the id of the simulator object or receptacle at that place, by
