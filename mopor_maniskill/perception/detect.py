@@ -76,7 +76,7 @@ class PerceptionConfig:
     min_confidence: float = 0.4
     """learned mode: pixels whose class has a lower softmax probability count as background."""
     instance_eps_m: float = 0.05
-    """learned mode: DBSCAN radius splitting one class's pixels into instances."""
+    """learned mode: image neighbours of one class whose points lie closer join one instance (or three pixel spacings)."""
     object_gap_m: float = 0.03
     """learned mode: a detection joins an object track of its label whose box is this close."""
     receptacle_gap_m: float = 0.15
