@@ -45,13 +45,11 @@ from .ycb import (
 __all__ = ["CONVERTER_VERSION", "RealAssetLibrary", "VisualMesh", "default_cache_dir"]
 
 CONVERTER_VERSION = 2
-#: Triangle budgets of a converted visual (:func:`.fitting.decimate`): rendering time on the CPU
-#: grows with them (version 2 of the converter).
+#: Version 2: static furniture's rest heights matched to the collision surfaces
+#: (:func:`.fitting.match_rest_heights`) and every visual decimated (:func:`.fitting.decimate`) to
+#: these triangle budgets, since rendering time on the CPU grows with them.
 MAX_FURNITURE_FACES = 6000
 MAX_OBJECT_FACES = 1500
-#: Version of the rest-height match of static furniture (:func:`.fitting.match_rest_heights`),
-#: part of the furniture cache key.
-REST_MATCH_VERSION = 1
 
 
 @dataclass(frozen=True)
@@ -158,7 +156,6 @@ class RealAssetLibrary:
             "kind": "furniture", "version": CONVERTER_VERSION, "fit": fit,
             "sources": [self._source_signature(m) for m in units],
             "size_mm": _size_mm(size_m),
-            **({"rest_match": REST_MATCH_VERSION} if surfaces else {}),
         })
         path = self.cache_dir / "furniture" / f"{label}-{_size_tag(size_m)}-{fit}-{key}.glb"
         height = max(box[2] for box, _ in boxes)
