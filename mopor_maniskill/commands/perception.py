@@ -19,9 +19,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import tyro
-
 from mopor_maniskill.core.output_paths import OutputPathError, atomic_write_text, check_output_dir
+from mopor_maniskill.core.subcommands import run_subcommand
 
 __all__ = ["DataArgs", "EvalArgs", "TrainArgs", "main", "make_data"]
 
@@ -198,22 +197,8 @@ SUBCOMMANDS = {"data": (DataArgs, _data), "train": (TrainArgs, _train), "eval": 
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if not argv or argv[0] in ("-h", "--help", "help"):
-        print(USAGE)
-        return 0
-    name, rest = argv[0], argv[1:]
-    if name not in SUBCOMMANDS:
-        print(f"mopor perception: unknown subcommand {name!r}\n\n{USAGE}", file=sys.stderr)
-        return 2
-    args_type, fn = SUBCOMMANDS[name]
-    args = tyro.cli(args_type, args=rest, prog=f"mopor perception {name}")
-    try:
-        return fn(args)
-    except OutputPathError as e:
-        print(f"mopor perception {name}: error: {e}", file=sys.stderr)
-        return 2
-
+    return run_subcommand("mopor perception", USAGE, SUBCOMMANDS, sys.argv[1:] if argv is None else argv,
+                          errors={(OutputPathError,): 2})
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -22,12 +22,12 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch
-import tyro
 
 import mopor_maniskill.tasks  # noqa: F401  (registers the env)
 from mopor_maniskill.benchmark.generator import generate_episode
 from mopor_maniskill.core.asset_tiers import AssetTierError
 from mopor_maniskill.core.default_episode import default_episode
+from mopor_maniskill.core.subcommands import run_subcommand
 from mopor_maniskill.perception import PerceptionConfig, compare_entries
 from mopor_maniskill.skills.explore import explore
 from mopor_maniskill.skills.primitives import Perceiver, SkillContext
@@ -306,21 +306,19 @@ def recall(args: RecallArgs) -> int:
     return 0
 
 
-_SUBCOMMANDS = {"check": (CheckArgs, check), "perception": (PerceptionArgs, perception), "recall": (RecallArgs, recall)}
+def _tier_checked(run):
+    """``run`` after the asset tier's check: before the first episode, since every one of them
+    would fail the same way."""
+    def checked(args) -> int:
+        require_asset_tier(args.asset_tier)
+        return run(args)
+    return checked
+
+
+_SUBCOMMANDS = {"check": (CheckArgs, _tier_checked(check)), "perception": (PerceptionArgs, _tier_checked(perception)),
+                "recall": (RecallArgs, _tier_checked(recall))}
 
 
 def main(argv: list[str]) -> int:
-    if not argv or argv[0] in ("-h", "--help"):
-        print(USAGE)
-        return 0
-    if argv[0] in _SUBCOMMANDS:
-        cls, run = _SUBCOMMANDS[argv[0]]
-        args = tyro.cli(cls, args=argv[1:], prog=f"mopor skills {argv[0]}")
-        try:  # before the first episode: every one of them would fail the same way
-            require_asset_tier(args.asset_tier)
-        except (AssetTierError, MissingRealAssetsError) as exc:
-            print(f"mopor skills {argv[0]}: {exc}", file=sys.stderr)
-            return 2
-        return run(args)
-    print(f"mopor skills: unknown subcommand {argv[0]!r}\n{USAGE}", file=sys.stderr)
-    return 2
+    return run_subcommand("mopor skills", USAGE, _SUBCOMMANDS, argv,
+                          errors={(AssetTierError, MissingRealAssetsError): 2})

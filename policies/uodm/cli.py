@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import tyro
 
 from mopor_maniskill.core.output_paths import OutputPathError, check_output_dir, check_output_file
+from mopor_maniskill.core.subcommands import run_subcommand
 
 from .data import SCORE_TARGETS, UODMDataError, read_amt, read_pairs, split_rows
 from .encoder import EncoderError, TextEncoder
@@ -208,24 +208,9 @@ SUBCOMMANDS = {
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if not argv or argv[0] in ("-h", "--help", "help"):
-        print(USAGE)
-        return 0
-    name, rest = argv[0], argv[1:]
-    if name not in SUBCOMMANDS:
-        print(f"mopor uodm: unknown subcommand {name!r}\n\n{USAGE}", file=sys.stderr)
-        return 2
-    args_type, fn = SUBCOMMANDS[name]
-    args = tyro.cli(args_type, args=rest, prog=f"mopor uodm {name}")
-    try:
-        return fn(args)
-    except OutputPathError as e:  # a bad argument, refused before any work
-        print(f"mopor uodm {name}: error: {e}", file=sys.stderr)
-        return 2
-    except (UODMDataError, UODMCheckpointError, EncoderError, PriorLabelError) as e:
-        print(f"mopor uodm {name}: error: {e}", file=sys.stderr)
-        return 1
+    return run_subcommand("mopor uodm", USAGE, SUBCOMMANDS, sys.argv[1:] if argv is None else argv, errors={
+        (OutputPathError,): 2,  # a bad argument, refused before any work
+        (UODMDataError, UODMCheckpointError, EncoderError, PriorLabelError): 1})
 
 
 if __name__ == "__main__":
