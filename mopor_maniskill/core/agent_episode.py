@@ -44,6 +44,12 @@ class ReceptacleModel:
     surfaces: tuple[SurfaceRect, ...]
     travel_m: Mapping[str, float] = field(default_factory=dict)
 
+    @property
+    def articulated(self) -> bool:
+        """Whether it has doors or drawers (the skills reach into it from the front only): an
+        enclosed surface or a drawer's travel."""
+        return bool(self.travel_m) or any(s.enclosed for s in self.surfaces)
+
     def surface(self, surface_id: str) -> SurfaceRect:
         for s in self.surfaces:
             if s.surface_id == surface_id:

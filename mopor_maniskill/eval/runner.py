@@ -65,6 +65,7 @@ from mopor_maniskill.skills.coverage import SurfaceCoverage
 from mopor_maniskill.skills.explore import explore
 from mopor_maniskill.skills.motion import base_pose
 from mopor_maniskill.skills.primitives import Perceiver, SkillContext, look
+from mopor_maniskill.skills.scene import StandPointMetric
 
 from . import privileged
 from .config import EvalConfig
@@ -121,7 +122,9 @@ class EpisodeRunner:
         self.agent: AgentEpisode | None = None
         """The episode as the agent knows it, from :meth:`explore_goal` on."""
         self.metric = self.skill_metric
-        """The agent's metric: geodesics on its ``M^2D`` (the skills' map with privileged maps)."""
+        """The agent's metric, from :meth:`explore_goal` on: geodesics on its ``M^2D`` (the skills'
+        map with privileged maps) between the stand points of its receptacle models (the base
+        reaches an object from beside its receptacle, as the skills do)."""
         self.search = make_searcher(self.method.search)
         self.searches = SearchLedger()
         self.carries = CarryLedger(self.config.max_failed_carries)
@@ -178,10 +181,12 @@ class EpisodeRunner:
             ident = privileged.identity(truth)
             self.agent = self._fused(lambda: agent_episode_from_perception(
                 *ident, self.goal_objects, self.receptacles, self.goal_perceiver.floor))
-            self.metric = GeodesicDistance(self.agent.occupancy)
+            self.metric = StandPointMetric.for_models(self.agent.models, self.agent.occupancy.geodesics,
+                                                      GeodesicDistance(self.agent.occupancy))
             support = self._perceived_support
         else:
             self.agent = privileged.agent_episode_from_spec(truth, self.ctx, self.goal_objects, self.receptacles)
+            self.metric = StandPointMetric.for_models(self.agent.models, self.ctx.geodesics, self.skill_metric)
             support = privileged.sim_support(self.env)
         self.collisions = KnownCollisions(self.agent, self.seed, support)
         return rep

@@ -36,6 +36,7 @@ __all__ = [
     "open_door_clearance",
     "open_door_footprints",
     "open_stand_distance",
+    "reach_is_clear",
     "reach_stand_points",
     "stand_candidates",
     "support_of",
@@ -355,10 +356,34 @@ def stand_candidates(rec: ReceptacleSpec, target_xy=None, distance_m: float = 0.
     return [(rec.pose.transform(*s), face) for s in sides]
 
 
+def reach_is_clear(grid, rec, stand, xy) -> bool:
+    """Whether the arm reaches from ``stand`` to ``xy`` over nothing but ``rec`` and the floor:
+    every occupied cell of ``grid`` (an ``M2D``: walls, other furniture) that the straight segment
+    passes lies on ``rec``'s footprint (a cell counts as the footprint's when its square can touch
+    it). A stand behind the wall that ``rec`` stands against is therefore no stand."""
+    a, b = np.asarray(stand, dtype=np.float64), np.asarray(xy, dtype=np.float64)
+    res = grid.resolution_m
+    n = math.ceil(math.hypot(*(b - a)) / (res / 2)) + 1
+    rc = grid.world_to_cell(a[None] + np.linspace(0.0, 1.0, n)[:, None] * (b - a)[None])
+    rc = rc[grid.in_bounds(rc)]
+    occ = grid.occupied[rc[:, 0], rc[:, 1]]
+    if not occ.any():
+        return True
+    rc = rc[occ]
+    cx = grid.origin_xy[0] + (rc[:, 1] + 0.5) * res - rec.pose.x
+    cy = grid.origin_xy[1] + (rc[:, 0] + 0.5) * res - rec.pose.y
+    c, s = math.cos(rec.pose.yaw), math.sin(rec.pose.yaw)
+    lx, ly = c * cx + s * cy, -s * cx + c * cy
+    grow = 0.75 * res
+    return bool(((np.abs(lx) <= rec.size[0] / 2 + grow) & (np.abs(ly) <= rec.size[1] / 2 + grow)).all())
+
+
 def reach_stand_points(geodesics, rec: ReceptacleSpec, xy) -> list[tuple[float, float]]:
     """Where the base can stand to reach ``xy`` on ``rec``: the reachable stand points beside
-    it (in front only for articulated receptacles) within arm's reach, as the pick and place
-    skills choose among them (they take the one nearest to where the agent comes from)."""
+    it (in front only for articulated receptacles) within arm's reach and not behind a wall or
+    other furniture (:func:`reach_is_clear`), as the pick and place skills choose among them
+    (they take the one nearest to where the agent comes from). ``rec`` is anything with
+    ``pose``, ``size`` and ``articulated`` (a ``ReceptacleSpec`` or the agent's model of one)."""
     cands = stand_candidates(rec, xy, 0.7 if rec.articulated else 0.55, front_only=rec.articulated)
     out = []
     for stand, _face in cands:
@@ -366,7 +391,8 @@ def reach_stand_points(geodesics, rec: ReceptacleSpec, xy) -> list[tuple[float, 
         # a free pocket cut off from the apartment (e.g. between furniture and a wall) is no
         # stand: no path reaches it, and a metric through it is infinite
         if app.ok and app.component == geodesics.main_component \
-                and math.hypot(app.xy[0] - xy[0], app.xy[1] - xy[1]) <= REACH_M - 0.1:
+                and math.hypot(app.xy[0] - xy[0], app.xy[1] - xy[1]) <= REACH_M - 0.1 \
+                and reach_is_clear(geodesics.grid, rec, app.xy, xy):
             out.append((float(app.xy[0]), float(app.xy[1])))
     return out
 
@@ -376,27 +402,43 @@ class StandPointMetric:
 
     The skills never drive to an object: they stop beside its receptacle within arm's reach, so
     two objects on one table cost nothing to go between, whatever the metres between their
-    centres. ``metric(p, q)`` is the shortest ``base`` distance between a stand point for ``p``
-    and one for ``q`` (a point on no receptacle, like the agent's start, is its own stand; one
-    with no reachable stand falls back to itself), a lower bound on what the skills drive. The
-    oracle plans with it so that its order is optimal for the motion that is executed.
+    centres, and an object on a stand against a wall is reached from its own room, not from the
+    nearest floor cell, which may lie behind the wall. ``metric(p, q)`` is the shortest ``base``
+    distance between a stand point for ``p`` and one for ``q`` (a point on no receptacle, like
+    the agent's start, is its own stand; one with no reachable stand falls back to itself), a
+    lower bound on what the skills drive. The oracle plans with it (:meth:`__init__`, from the
+    spec) so that its order is optimal for the motion that is executed; the agent plans with one
+    over its own receptacle models (:meth:`for_models`). :meth:`pairwise` is memoised per pair
+    of stand points.
     """
 
     def __init__(self, spec: EpisodeSpec, geodesics, base):
-        self.spec = spec
         self.geodesics = geodesics
         self.base = base
+        self._receptacles = list(spec.receptacles)
         self._stands: dict[tuple[float, float], list[tuple[float, float]]] = {}
         self._on: dict[tuple[float, float], ReceptacleSpec] = {}
+        self._rows: dict[tuple[float, float], dict[tuple[float, float], float]] = {}
         for o in spec.objects:
             for pl in (o.current, o.goal):
                 self._on[(round(pl.position[0], 4), round(pl.position[1], 4))] = spec.receptacle(pl.receptacle_id)
 
-    def _receptacle_at(self, xy) -> ReceptacleSpec | None:
+    @classmethod
+    def for_models(cls, models, geodesics, base) -> StandPointMetric:
+        """The metric over receptacles as the agent models them (anything with ``pose``,
+        ``size`` and ``articulated``, e.g. :class:`~mopor_maniskill.core.agent_episode.
+        ReceptacleModel`): a point's receptacle is the one whose footprint holds it."""
+        self = cls.__new__(cls)
+        self.geodesics, self.base = geodesics, base
+        self._receptacles = list(models)
+        self._stands, self._on, self._rows = {}, {}, {}
+        return self
+
+    def _receptacle_at(self, xy):
         rec = self._on.get((round(xy[0], 4), round(xy[1], 4)))
         if rec is not None:
             return rec
-        for r in self.spec.receptacles:  # a buffer or any other point on a footprint
+        for r in self._receptacles:  # a buffer or any other point on a footprint
             lx, ly = r.pose.inverse_transform(xy[0], xy[1])
             if abs(lx) <= r.size[0] / 2 and abs(ly) <= r.size[1] / 2:
                 return r
@@ -412,6 +454,33 @@ class StandPointMetric:
 
     def __call__(self, a, b) -> float:
         return min(self.base(s, t) for s in self.stands(a) for t in self.stands(b))
+
+    def pairwise(self, a, b) -> np.ndarray:
+        """(N, M) metres from each of ``a`` to each of ``b``: the shortest ``base`` distance
+        between their stand points; base rows are computed once per stand point and target."""
+        a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
+        b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
+        sa = [self.stands(p) for p in a]
+        sb = [self.stands(q) for q in b]
+        ua = list(dict.fromkeys(s for ss in sa for s in ss))
+        ub = list(dict.fromkeys(s for ss in sb for s in ss))
+        if not ua or not ub:
+            return np.zeros((len(a), len(b)))
+        missing = [p for p in ua if any(q not in self._rows.get(p, ()) for q in ub)]
+        if missing:
+            d = np.asarray(self.base.pairwise(np.array(missing), np.array(ub)), dtype=np.float64)
+            for p, row in zip(missing, d):
+                r = self._rows.setdefault(p, {})
+                for q, v in zip(ub, row):
+                    r[q] = float(v)
+        table = np.array([[self._rows[p][q] for q in ub] for p in ua]).reshape(len(ua), len(ub))
+        ia, ib = {p: k for k, p in enumerate(ua)}, {q: k for k, q in enumerate(ub)}
+        rows = np.stack([table[[ia[s] for s in ss]].min(axis=0) for ss in sa])
+        return np.stack([rows[:, [ib[t] for t in tt]].min(axis=1) for tt in sb], axis=1)
+
+    def precompute(self, points) -> np.ndarray:
+        """All-pairs matrix for ``points`` (later calls on these points are lookups)."""
+        return self.pairwise(points, points)
 
     def route_m(self, start, legs) -> float:
         """Metres the skills drive for pick-place ``legs`` ``[(source xy, target xy), ...]`` in

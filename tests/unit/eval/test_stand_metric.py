@@ -18,7 +18,7 @@ def test_stand_metric_is_shorter_than_centre_geodesics_and_straight_along_one_re
     pairs = list(itertools.combinations(pts, 2))
     # centres snap to the nearest free cell, stands stand off a little: within a few cells of it
     assert all(m(p, q) <= base(p, q) + 0.25 for p, q in pairs)
-    assert sum(m(p, q) for p, q in pairs) < 0.8 * sum(base(p, q) for p, q in pairs)
+    assert sum(m(p, q) for p, q in pairs) < 0.85 * sum(base(p, q) for p, q in pairs)
     # two objects on one receptacle: the base only slides along its side (no detour around it)
     by_rec = {}
     for o in spec.objects:
@@ -89,3 +89,37 @@ def test_the_oracle_plans_with_the_buffers_its_executor_will_use():
     assert not np.allclose(own.buffer_provider(i, own.goals[i], np.empty((0, 2))), spot)
     with pytest.raises(PlanningStateError, match="unknown objects.*'nope_0'"):
         mdp_from_episode(spec, None, seed=0, buffers={"nope_0": spot})
+
+
+def _privileged_agent(spec):
+    from types import SimpleNamespace
+
+    from mopor_maniskill.core.world_model import ObjectEntry  # noqa: F401  (the entries are not needed here)
+    from mopor_maniskill.eval.privileged import agent_episode_from_spec
+
+    grid = M2D.from_episode(spec)
+    return agent_episode_from_spec(spec, SimpleNamespace(grid=grid), (), ()), grid
+
+
+def test_agent_stand_metric_reaches_an_object_by_a_wall_from_its_own_room():
+    # seed 53, multi-10-po #7: a TV stand against the living-room/kitchen wall holds a swap pair;
+    # the nearest floor cell to its back half lies in the kitchen, behind the wall
+    spec = generate_episode("multi-10-po", 53, 7)
+    agent, grid = _privileged_agent(spec)
+    base = GeodesicDistance(grid)
+    m = StandPointMetric.for_models(agent.models, grid.geodesics, base)
+    assert all(mod.articulated == spec.receptacle(mod.receptacle_id).articulated for mod in agent.models)
+    for o in spec.objects:
+        for pl in (o.current, o.goal):
+            room = spec.layout.room_at(*pl.position[:2])
+            for s in m.stands(pl.position[:2]):
+                assert spec.layout.room_at(*s).id == room.id, (o.id, pl.receptacle_id, s)
+    frame, game = spec.object("picture_frame_1"), spec.object("board_game_0")
+    assert frame.current.receptacle_id == game.current.receptacle_id == "living_room_0/tv_stand_0"
+    p, q = frame.current.position[:2], (4.72, 3.70)  # the stand's back half, 18 cm from the frame
+    assert base(p, q) > 3.0  # the centres' geodesic goes round through the kitchen
+    assert m(p, q) < 0.5
+    pts = [pl.position[:2] for o in spec.objects for pl in (o.current, o.goal)] + [(spec.agent_start.x, spec.agent_start.y)]
+    pw = m.pairwise(pts, pts)
+    for i, j in itertools.combinations(range(len(pts)), 2):
+        assert abs(pw[i, j] - m(pts[i], pts[j])) < 1e-6
