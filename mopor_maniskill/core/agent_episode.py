@@ -110,6 +110,9 @@ class AgentEpisode:
     goal_support: Mapping[str, tuple[str, str]]
     room_centres: Mapping[str, tuple[float, float]]
     maps: str = "perceived"
+    walls: np.ndarray | None = None
+    """Cells of ``occupancy`` that are walls (privileged maps: the layout's; perceived: where the
+    views showed points above any furniture); None: not known."""
 
     def __post_init__(self):
         if self.maps not in MAPS:

@@ -28,6 +28,7 @@ import numpy as np
 from mopor_maniskill.core.agent_episode import AgentEpisode, ReceptacleModel
 from mopor_maniskill.core.boxes import Box3D
 from mopor_maniskill.core.episode import EpisodeSpec, Pose2D
+from mopor_maniskill.core.navgrid import M2D
 from mopor_maniskill.core.world_model import ObjectEntry, ReceptacleEntry, WorldModel
 from mopor_maniskill.perception.current import surfaces_of
 from mopor_maniskill.skills.primitives import SkillContext, look
@@ -129,8 +130,12 @@ def agent_episode_from_spec(spec: EpisodeSpec, ctx: SkillContext, objects, recep
     support = {o.id: (o.goal.receptacle_id, o.goal.surface_id) for o in spec.objects if o.id in seen}
     rooms = {room.id: tuple(room.center) for room in spec.layout.rooms}
     start = Pose2D(spec.agent_start.x, spec.agent_start.y, spec.agent_start.yaw)
+    walls = M2D.from_layout(spec.layout, resolution_m=ctx.grid.resolution_m,
+                            agent_radius_m=ctx.grid.agent_radius_m)
+    if walls.occupied.shape != ctx.grid.occupied.shape or walls.origin_xy != ctx.grid.origin_xy:
+        raise ValueError(f"episode {spec.episode_id}: the walls' grid does not match the skills' map")
     return AgentEpisode(spec.episode_id, spec.split, start, tuple(objects), tuple(receptacles), tuple(models),
-                        ctx.grid, support, rooms, "privileged")
+                        ctx.grid, support, rooms, "privileged", walls=walls.occupied)
 
 
 def sim_support(env) -> Callable[[str, ObjectEntry], tuple[str, str] | None]:

@@ -12,6 +12,7 @@ from scipy.spatial import cKDTree
 
 from mopor_maniskill.core.agent_episode import AgentEpisode
 from mopor_maniskill.core.collision import CollisionResolution, ObjectFootprint
+from mopor_maniskill.core.navgrid.raycast import segments_clear
 from mopor_maniskill.core.receptacle_grid import ReceptacleGrid
 from mopor_maniskill.core.world_model import ObjectEntry, WorldModel
 from mopor_maniskill.policies.collision import resolve_collisions
@@ -59,6 +60,19 @@ class KnownCollisions:
         d, _ = self._floor.query(np.asarray(centres, dtype=float).reshape(-1, 3)[:, :2])
         return d <= REACH_M - 0.3
 
+    def same_side(self, target: np.ndarray, centres: np.ndarray) -> np.ndarray:
+        """Whether the straight line from ``target`` to each buffer centre crosses no wall of the
+        agent's map (``AgentEpisode.walls``; all true where the walls are not known): a buffer
+        across a wall from the spot it should stay near is near in metres but not in metres
+        walked (a stand against a wall with the next room's counter behind it)."""
+        pts = np.asarray(centres, dtype=float).reshape(-1, 3)[:, :2]
+        walls = self.agent.walls
+        if walls is None:
+            return np.ones(len(pts), dtype=bool)
+        grid = self.agent.occupancy
+        a = np.broadcast_to(grid.world_to_grid(np.asarray(target, dtype=float)[:2]), pts.shape)
+        return segments_clear(walls, a, grid.world_to_grid(pts))
+
     def resolve(self, wm: WorldModel, skip: set[str], obstacles=()) -> CollisionResolution | None:
         """Swaps, blocked goals and CEM buffers; goals of objects not yet seen, and the boxes of
         ``obstacles`` (objects the goal state never showed), are kept clear."""
@@ -67,4 +81,5 @@ class KnownCollisions:
             return None
         grid = ReceptacleGrid.from_surfaces(self.agent.surfaces())
         keep = [o.goal.box for o in wm.objects if o.current is None] + list(obstacles)
-        return resolve_collisions(fps, grid, reachable=self.reachable, keep_clear=keep, seed=self.seed)
+        return resolve_collisions(fps, grid, reachable=self.reachable, same_side=self.same_side, keep_clear=keep,
+                                  seed=self.seed)

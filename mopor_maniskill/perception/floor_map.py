@@ -48,6 +48,9 @@ class FloorMapConfig:
     """The map's bounds: the observed points' extent plus this margin (unknown, so occupied)."""
     unknown_is_occupied: bool = True
     """Cells no frame showed count as occupied (True) or free (False)."""
+    wall_min_m: float = 2.1
+    """Points higher than this above the floor are walls (the tallest furniture, a wardrobe, is
+    2.0 m; walls 2.5 m): :meth:`FloorEvidence.walls`."""
     path_radius_m: float = 0.15
     """Cells within this distance of a base position the agent drove through are free (its own
     body stood there; the camera never sees the floor under it)."""
@@ -69,6 +72,7 @@ class FloorEvidence:
         self._lo = np.array([np.inf, np.inf])
         self._hi = np.array([-np.inf, -np.inf])
         self._path: list[np.ndarray] = []
+        self._tall: list[np.ndarray] = []  # per frame: 1 cm points above wall_min_m, packed
 
     @property
     def n_frames(self) -> int:
@@ -88,6 +92,9 @@ class FloorEvidence:
         floor = h < cfg.band_m[0]
         self._obstacle.append(np.unique(_pack(q[obstacle])))
         self._floor.append(np.unique(_pack(q[floor])))
+        tall = h > cfg.wall_min_m
+        if tall.any():
+            self._tall.append(np.unique(_pack(q[tall])))
         seen = q[obstacle | floor]
         if len(seen):
             self._lo = np.minimum(self._lo, seen.min(0) * _Q)
@@ -119,6 +126,16 @@ class FloorEvidence:
             obst[oc] += 1
             flo[fc] += 1
         return obst.reshape(h, w), flo.reshape(h, w)
+
+    def walls(self, grid: M2D) -> np.ndarray:
+        """Cells of ``grid``'s lattice that some frame showed a point above ``wall_min_m`` in: the
+        walls (nothing else stands that high), closed by one cell where a wall's top was seen in
+        pieces. What is reached or walked across is never a wall."""
+        h, w = grid.shape
+        out = np.zeros(h * w, bool)
+        if self._tall:
+            out[_cells(np.unique(np.concatenate(self._tall)), grid)] = True
+        return ndimage.binary_closing(out.reshape(h, w), structure=np.ones((3, 3), bool))
 
     def to_m2d(self, bounds_xy: tuple[float, float, float, float] | None = None, *,
                agent_radius_m: float | None = None, unknown_is_occupied: bool | None = None) -> M2D:

@@ -184,7 +184,8 @@ def agent_episode_from_perception(episode_id: str, split: str, start: Pose2D, ob
     """The agent's view of an episode from its goal-state exploration: ``M^2D`` from the depth
     of every view it processed (``floor``), the receptacles of ``R`` fitted to the catalog
     (:func:`fit_receptacle`), each goal object's support from its box, a point per room (the
-    mean centre of the room's receptacles: the agent knows rooms by what it saw in them)."""
+    mean centre of the room's receptacles: the agent knows rooms by what it saw in them), the
+    walls from the points seen above any furniture (:meth:`FloorEvidence.walls`)."""
     grid = floor.to_m2d()
     models = fit_receptacles(receptacles, grid)
     support = {}
@@ -197,4 +198,4 @@ def agent_episode_from_perception(episode_id: str, split: str, start: Pose2D, ob
         rooms.setdefault(r.room, []).append((m.pose.x, m.pose.y))
     centres = {k: (float(np.mean([p[0] for p in v])), float(np.mean([p[1] for p in v]))) for k, v in rooms.items()}
     return AgentEpisode(episode_id, split, start, tuple(objects), tuple(receptacles), models, grid, support,
-                        centres, "perceived")
+                        centres, "perceived", walls=floor.walls(grid) & grid.occupied)

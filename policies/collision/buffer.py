@@ -7,7 +7,9 @@ the cell, resting on the cell's surface, keeping its current heading. The cell i
 2. every cell under the footprint is in ``static_free`` (no untracked clutter there),
 3. the box overlaps no obstacle box (every object's current box except its own, every goal
    box, and buffers already handed out), and
-4. ``reachable`` (if given) accepts the buffer position.
+4. ``reachable`` (if given) accepts the buffer position, and
+5. ``same_side`` (if given) accepts it for the target: e.g. no wall lies between the two, so
+   that a buffer near the target in metres is near in metres walked.
 
 The objective (paper, Eq. 3) is ``F(k) = exp(-||q_k - q_target||)`` for a valid cell and 0
 otherwise, where ``q`` are resting points on ``M^R``: (x, y, surface height). Because F only
@@ -35,10 +37,15 @@ __all__ = [
     "BufferResult",
     "BufferSpace",
     "Reachability",
+    "SameSide",
     "buffer_objective",
     "exhaustive_buffer",
     "find_buffer",
 ]
+
+SameSide = Callable[[np.ndarray, np.ndarray], np.ndarray]
+"""``same_side(target, points)``: the (3,) resting point a buffer should stay near and (K, 3)
+buffer box centres -> (K,) bool, true where a buffer counts as near it (rule 5)."""
 
 Reachability = Callable[[np.ndarray], np.ndarray]
 """``reachable(points)``: (K, 3) buffer box centres -> (K,) bool, true where the agent can put
@@ -87,10 +94,12 @@ class BufferSpace:
         grid: ReceptacleGrid,
         config: CEMConfig = DEFAULT_CEM,
         reachable: Reachability | None = None,
+        same_side: SameSide | None = None,
     ):
         self.grid = grid
         self.config = config
         self.reachable = reachable
+        self.same_side = same_side
         self.table, self.table_offset = grid.occupied_integral(grid.static_free)
         s = grid.surfaces
         self.surf_yaw = np.array([r.yaw for r in s], float)
@@ -188,6 +197,10 @@ class BufferSpace:
                     f"want ({len(idx)},)"
                 )
             valid[idx[~reach]] = False
+            idx = idx[reach]
+        if len(idx) and self.same_side is not None:
+            near = np.asarray(self.same_side(np.asarray(query.target, float), self.centres(query.box, cells[idx])), bool)
+            valid[idx[~near]] = False
         dist = np.linalg.norm(self.cell_point[cells] - np.asarray(query.target, float), axis=1)
         return np.where(valid, np.exp(-dist), 0.0)
 

@@ -31,7 +31,7 @@ from mopor_maniskill.core.collision import (
 )
 from mopor_maniskill.core.receptacle_grid import ReceptacleGrid
 
-from .buffer import BufferQuery, BufferResult, BufferSpace, Reachability
+from .buffer import BufferQuery, BufferResult, BufferSpace, Reachability, SameSide
 from .config import DEFAULT_CEM, CEMConfig
 from .detect import detect_collisions
 
@@ -67,6 +67,7 @@ def resolve_collisions(
     grid: ReceptacleGrid,
     *,
     reachable: Reachability | None = None,
+    same_side: SameSide | None = None,
     floor: ReceptacleGrid | None = None,
     keep_clear: Sequence[Box3D] = (),
     config: CEMConfig = DEFAULT_CEM,
@@ -80,6 +81,8 @@ def resolve_collisions(
         grid: ``M^R``. Its ``static_free`` marks receptacle space free of untracked clutter; the
             cells under ``objects``' current boxes are recomputed here, so a stale ``free`` is fine.
         reachable: optional ``(K, 3) box centres -> (K,) bool``; buffers must pass it.
+        same_side: optional ``(target, (K, 3) box centres) -> (K,) bool``; a buffer must pass it
+            for the point it should stay near (e.g. no wall between them).
         floor: optional grid over floor areas the catalog allows, tried only when ``grid`` has no
             valid buffer for an object.
         keep_clear: further boxes no buffer may overlap, e.g. the goal boxes of objects not seen
@@ -128,9 +131,9 @@ def resolve_collisions(
     currents = BoxArray.from_boxes([o.current for o in objects])
     goals = BoxArray.from_boxes([o.goal for o in objects])
     grid_now = grid.with_occupancy(currents, config.rest_z_tol_m)
-    space = BufferSpace(grid_now, config, reachable)
+    space = BufferSpace(grid_now, config, reachable, same_side)
     floor_space = (
-        BufferSpace(floor.with_occupancy(currents, config.rest_z_tol_m), config, reachable)
+        BufferSpace(floor.with_occupancy(currents, config.rest_z_tol_m), config, reachable, same_side)
         if floor is not None
         else None
     )
