@@ -10,12 +10,12 @@ from __future__ import annotations
 from mopor_maniskill.core.boxes import Box3D
 from mopor_maniskill.core.collision import CollisionResolution, ResolvedGoal
 from mopor_maniskill.core.planning import Action, PickPlace, PlanningState
+from mopor_maniskill.core.stand_points import StandPointMetric
 from mopor_maniskill.policies.planner.baselines import NearestPlanner
 from mopor_maniskill.policies.planner.episode_mdp import mdp_from_episode
 from mopor_maniskill.policies.planner.mdp import RingBuffer
 from mopor_maniskill.policies.planner.registry import make_planner
 from mopor_maniskill.skills.carry import find_buffer
-from mopor_maniskill.skills.scene import StandPointMetric
 
 __all__ = ["OracleQueue", "oracle_planner"]
 

@@ -50,6 +50,7 @@ from mopor_maniskill.core.boxes import Box3D
 from mopor_maniskill.core.collision import CollisionResolution
 from mopor_maniskill.core.navgrid import GeodesicDistance, Geodesics
 from mopor_maniskill.core.planning import PickPlace, PlanningState, PlanningStateError, Search
+from mopor_maniskill.core.stand_points import StandPointMetric
 from mopor_maniskill.core.status import EpisodeFailure, SkillStatus
 from mopor_maniskill.core.world_model import (
     ObjectEntry,
@@ -65,7 +66,6 @@ from mopor_maniskill.skills.coverage import SurfaceCoverage
 from mopor_maniskill.skills.explore import explore
 from mopor_maniskill.skills.motion import base_pose
 from mopor_maniskill.skills.primitives import Perceiver, SkillContext, look
-from mopor_maniskill.skills.scene import StandPointMetric
 
 from . import privileged
 from .config import EvalConfig

@@ -145,13 +145,16 @@ class TableMetric:
 
 
 def pool_mdp(ep: PoolEpisode) -> RearrangementMDP:
-    """The planning MDP of a pool episode: geodesic distances on its floor map (memoised, see
-    :class:`TableMetric`), CEM buffers, the UODM candidate lists."""
+    """The planning MDP of a pool episode: travel as the run-time planner measures it, geodesics
+    on its floor map between stand points (:class:`~mopor_maniskill.core.stand_points.
+    StandPointMetric`, memoised, see :class:`TableMetric`), CEM buffers, the UODM candidate lists."""
     from mopor_maniskill.core.episode import EpisodeSpec
     from mopor_maniskill.core.navgrid import M2D, GeodesicDistance
+    from mopor_maniskill.core.stand_points import StandPointMetric
 
     spec = EpisodeSpec.from_json(ep.spec_json, source=f"{ep.split}/{ep.seed}/{ep.index}")
-    metric = TableMetric(GeodesicDistance(M2D.from_episode(spec)))
+    grid = M2D.from_episode(spec)
+    metric = TableMetric(StandPointMetric(spec, grid.geodesics, GeodesicDistance(grid)))
     return mdp_from_episode(spec, metric, candidates=ep.candidates, seed=ep.index)
 
 

@@ -6,7 +6,7 @@ import itertools
 
 from mopor_maniskill.benchmark.generator import generate_episode
 from mopor_maniskill.core.navgrid import M2D, GeodesicDistance
-from mopor_maniskill.skills.scene import StandPointMetric
+from mopor_maniskill.core.stand_points import StandPointMetric
 
 
 def test_stand_metric_is_shorter_than_centre_geodesics_and_straight_along_one_receptacle():

@@ -6,7 +6,7 @@ import math
 
 from mopor_maniskill.benchmark.generator import generate_episode
 from mopor_maniskill.core.navgrid import M2D, GeodesicDistance
-from mopor_maniskill.skills.scene import StandPointMetric, reach_stand_points
+from mopor_maniskill.core.stand_points import StandPointMetric, reach_stand_points
 
 
 def test_no_stand_lies_in_a_pocket_cut_off_from_the_apartment():
