@@ -3,6 +3,7 @@ turn the outcome into a CSV row (docs/design.md, Evaluation). Never raises for a
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 
@@ -21,7 +22,7 @@ from .rows import EpisodeRow
 from .runner import EpisodeRunner, where
 from .video import FrameRecorder
 
-__all__ = ["episode_row", "make_env", "run_episode_task"]
+__all__ = ["episode_row", "freeze_process_objects", "make_env", "run_episode_task"]
 
 
 def make_env(spec: EpisodeSpec, config: EvalConfig, video: bool = False):
@@ -33,10 +34,28 @@ def make_env(spec: EpisodeSpec, config: EvalConfig, video: bool = False):
     return FrameRecorder(env) if video else env
 
 
+_gc_frozen = False
+
+
+def freeze_process_objects() -> None:
+    """Once per process: collect, then move every object alive now (the imported modules, torch,
+    the warm renderer, UODM) to the collector's permanent generation (:func:`gc.freeze`).
+    ManiSkill's env build and close each run a full ``gc.collect()`` to release the old scene;
+    over the half a million objects of an evaluation process that took 0.3 s each, two per
+    episode. Frozen objects are never examined again, so those collections only walk what the
+    episodes made; nothing an episode computes depends on when the collector runs."""
+    global _gc_frozen
+    if not _gc_frozen:
+        gc.collect()
+        gc.freeze()
+        _gc_frozen = True
+
+
 def run_episode_task(task) -> EpisodeRow:
     """:func:`mopor_maniskill.eval.task.run_task`'s body (``task``: an
     :class:`~mopor_maniskill.eval.task.EvalTask`): never raises for a failing episode."""
     torch.set_num_threads(max(1, task.config.torch_threads))
+    freeze_process_objects()
     t0 = time.perf_counter()
     spec = None
     out = EpisodeOutcome()

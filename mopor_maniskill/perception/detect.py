@@ -24,10 +24,10 @@ import numpy as np
 
 from mopor_maniskill.core.boxes import Box3D
 
-from .frames import CameraFrame, backproject, pixel_rays
+from .frames import CameraFrame, backproject_pixels, pixel_rays
 
 __all__ = ["MODES", "Detection", "PerceptionConfig", "PerceptionError", "SegmentLabel", "detect", "detect_learned",
-           "split_instances"]
+           "detected_ids", "split_instances"]
 
 Mode = Literal["gt", "rgbd", "learned"]
 MODES = ("gt", "rgbd", "learned")
@@ -128,19 +128,7 @@ def detect(frame: CameraFrame, segment_table: Mapping[int, SegmentLabel], config
     if config.mode == "gt" and gt_boxes is None:
         raise PerceptionError("gt mode needs gt_boxes (simulator boxes per object/receptacle id)")
     rng = rng if rng is not None else np.random.default_rng(config.seed)
-    seg = frame.segmentation
-    ids, counts = np.unique(seg, return_counts=True)
-    groups: dict[tuple[str, str], list[int]] = {}
-    info_of: dict[tuple[str, str], SegmentLabel] = {}
-    pix: dict[tuple[str, str], int] = {}
-    for sid, n in zip(ids.tolist(), counts.tolist()):
-        info = segment_table.get(int(sid))
-        if info is None or info.kind not in ("object", "receptacle"):
-            continue
-        key = (info.kind, info.id)
-        groups.setdefault(key, []).append(int(sid))
-        info_of[key] = info
-        pix[key] = pix.get(key, 0) + int(n)
+    groups, info_of, pix = _segments(frame, segment_table)
     out: list[Detection] = []
     viewpoint = tuple(float(v) for v in frame.camera_position) if config.mode == "rgbd" else None
     for key in sorted(groups):
@@ -160,11 +148,73 @@ def detect(frame: CameraFrame, segment_table: Mapping[int, SegmentLabel], config
                 raise PerceptionError(f"gt_boxes has no box for {kind} {iid!r}")
             out.append(Detection(kind, iid, label, info.room, pix[key], box=gt_boxes[iid]))
             continue
-        mask = np.isin(seg, groups[key]) & (frame.depth_m <= config.max_depth_m)
-        pts = backproject(frame, mask)
+        rows, cols = _instance_pixels(frame, segment_table, config.max_depth_m)[key]
+        pts = backproject_pixels(frame, rows, cols)
         if len(pts) < config.min_pixels:
             continue
         out.append(Detection(kind, iid, label, info.room, pix[key], points=pts, viewpoint=viewpoint))
+    return out
+
+
+def detected_ids(frame: CameraFrame, segment_table: Mapping[int, SegmentLabel], min_pixels: int = 4) -> list[tuple[str, str]]:
+    """``(kind, instance id)`` of what a noiseless gt-mode :func:`detect` reports in ``frame``
+    (every object and receptacle with at least ``min_pixels`` pixels), sorted; without the boxes."""
+    groups, _, pix = _segments(frame, segment_table)
+    return [key for key in sorted(groups) if pix[key] >= min_pixels]
+
+
+def _segments(frame: CameraFrame, segment_table: Mapping[int, SegmentLabel]):
+    """Per ``(kind, instance id)`` in the frame: its segmentation ids, its label and its pixel
+    count. Kept on the frame (per segment table): the pipelines of one view share it."""
+    cache = frame.__dict__.get("_segments")
+    if cache is not None and cache[0] is segment_table:
+        return cache[1]
+    ids, counts = np.unique(frame.segmentation, return_counts=True)
+    groups: dict[tuple[str, str], list[int]] = {}
+    info_of: dict[tuple[str, str], SegmentLabel] = {}
+    pix: dict[tuple[str, str], int] = {}
+    for sid, n in zip(ids.tolist(), counts.tolist()):
+        info = segment_table.get(int(sid))
+        if info is None or info.kind not in ("object", "receptacle"):
+            continue
+        key = (info.kind, info.id)
+        groups.setdefault(key, []).append(int(sid))
+        info_of[key] = info
+        pix[key] = pix.get(key, 0) + int(n)
+    out = (groups, info_of, pix)
+    object.__setattr__(frame, "_segments", (segment_table, out))
+    return out
+
+
+def _instance_pixels(frame: CameraFrame, segment_table: Mapping[int, SegmentLabel], max_depth_m: float):
+    """Per ``(kind, instance id)``: (rows, cols) of its pixels with a depth return no farther than
+    ``max_depth_m``, in row-major order (what ``np.nonzero`` of the instance's mask gives), from
+    one pass over the image. Kept on the frame (per segment table and depth limit)."""
+    cache = frame.__dict__.get("_instance_pixels")
+    if cache is not None and cache[0] is segment_table and cache[1] == max_depth_m:
+        return cache[2]
+    groups = _segments(frame, segment_table)[0]
+    depth = frame.depth_m
+    W = depth.shape[1]
+    flat = np.flatnonzero((depth > 0) & (depth <= max_depth_m))  # ascending: row-major order
+    sid = frame.segmentation.reshape(-1)[flat]
+    keys = sorted(groups)
+    all_ids = np.array([i for k in keys for i in groups[k]], dtype=np.int64)
+    owner = np.array([n for n, k in enumerate(keys) for _ in groups[k]], dtype=np.int64)
+    order = np.argsort(all_ids, kind="stable")
+    all_ids, owner = all_ids[order], owner[order]
+    pos = np.minimum(np.searchsorted(all_ids, sid), max(len(all_ids) - 1, 0))
+    hit = all_ids[pos] == sid if len(all_ids) else np.zeros(len(sid), dtype=bool)
+    inst = np.where(hit, owner[pos] if len(all_ids) else 0, -1)
+    flat, inst = flat[hit], inst[hit]
+    by = np.argsort(inst, kind="stable")  # stable: each instance's pixels stay ascending
+    flat, inst = flat[by], inst[by]
+    bounds = np.searchsorted(inst, np.arange(len(keys) + 1))
+    out = {}
+    for n, key in enumerate(keys):
+        rows, cols = np.divmod(flat[bounds[n]:bounds[n + 1]], W)
+        out[key] = (rows, cols)
+    object.__setattr__(frame, "_instance_pixels", (segment_table, max_depth_m, out))
     return out
 
 

@@ -13,7 +13,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["CameraFrame", "FrameError", "TensorLike", "backproject", "pixel_rays"]
+__all__ = ["CameraFrame", "FrameError", "TensorLike", "backproject", "backproject_pixels", "pixel_rays"]
 
 
 class FrameError(ValueError):
@@ -109,6 +109,12 @@ def backproject(frame: CameraFrame, mask: np.ndarray | None = None) -> np.ndarra
             raise FrameError(f"mask shape {m.shape} differs from frame shape {valid.shape}")
         valid &= m
     rows, cols = np.nonzero(valid)
+    return backproject_pixels(frame, rows, cols)
+
+
+def backproject_pixels(frame: CameraFrame, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """World points (N, 3) of the given pixels (integer arrays, each with a depth return), in
+    their order: :func:`backproject` of a mask is this for the mask's pixels in row-major order."""
     z = frame.depth_m[rows, cols]
     cam = pixel_rays(frame, rows.astype(float), cols.astype(float)) * z[:, None]
     R, t = frame.extrinsic[:, :3], frame.extrinsic[:, 3]

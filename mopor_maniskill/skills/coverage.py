@@ -74,17 +74,34 @@ class SurfaceCoverage:
         self.best: dict[tuple[str, str], np.ndarray] = {}  # best pixel scale g per point
         self.uz: dict[tuple[str, str], np.ndarray] = {}  # |u_z| of the view that gave it
         self._area: dict[tuple[str, str], float] = {}
+        self._offset: dict[tuple[str, str], int] = {}  # first index of a surface's points in the flat arrays
+        n = 0
         for rec in self.spec.receptacles:
             for s in rec.surfaces:
                 key = (rec.id, s.id)
                 pts = surface_samples(s, config.sample_spacing_m, config.max_samples_per_surface)
                 self._local[key] = pts
-                self.best[key] = np.zeros(len(pts))
-                self.uz[key] = np.ones(len(pts))
+                self._offset[key] = n
+                n += len(pts)
                 self._area[key] = 4 * s.hx * s.hy
                 if s.link == "body" or not rec.articulated:
                     T = _body_T(rec)
                     self._world[key] = pts @ T[:3, :3].T + T[:3, 3]
+        # one flat array per quantity; ``best`` and ``uz`` hold views of it per surface, so a
+        # view updates every surface's points at once (add_view)
+        self._best_flat, self._uz_flat = np.zeros(n), np.ones(n)
+        for key, off in self._offset.items():
+            m = len(self._local[key])
+            self.best[key] = self._best_flat[off:off + m]
+            self.uz[key] = self._uz_flat[off:off + m]
+        self._static_pts = np.concatenate([self._world[k] for k in self._world]) if self._world else np.zeros((0, 3))
+        self._static_index = np.concatenate([self._offset[k] + np.arange(len(self._world[k])) for k in self._world]) \
+            if self._world else np.zeros(0, dtype=np.int64)
+        self._static_rows: dict[tuple[str, str], slice] = {}
+        r = 0
+        for k, w in self._world.items():
+            self._static_rows[k] = slice(r, r + len(w))
+            r += len(w)
         self.n_views = 0
         self.intrinsic: np.ndarray | None = None
         """The camera intrinsics (3, 3) of the last view taken in."""
@@ -103,7 +120,11 @@ class SurfaceCoverage:
         return self._local[key] @ T[:3, :3].T + T[:3, 3]
 
     def add_view(self, frame: CameraFrame) -> None:
-        """Take in one view: raise each in-view point's best density."""
+        """Take in one view: raise each in-view point's best density.
+
+        All surfaces in reach at once (one projection of their points): the same numbers as one
+        surface at a time, since a row of a matrix product does not depend on the other rows
+        except in numpy's one-row case, which is computed alone here as it was there."""
         self.n_views += 1
         K, E, depth = frame.intrinsic, frame.extrinsic, frame.depth_m
         self.intrinsic, self.image_size = np.asarray(K, dtype=float), tuple(depth.shape[:2])
@@ -112,6 +133,8 @@ class SurfaceCoverage:
         h, w = depth.shape
         n_c = R @ np.array([0.0, 0.0, 1.0])
         tol = self.config.depth_tolerance_m
+        static_take: list[slice] = []
+        moving: list[tuple[tuple[str, str], np.ndarray]] = []
         for rec in self.spec.receptacles:
             reach = math.hypot(*rec.size[:2]) / 2 + 8.0
             if math.hypot(rec.pose.x - cam[0], rec.pose.y - cam[1]) > reach:
@@ -120,31 +143,58 @@ class SurfaceCoverage:
                 pts = self._points(rec, s)
                 if pts is None:
                     continue
-                pc = pts @ R.T + t
-                z = pc[:, 2]
-                front = z > 0.05
-                if not front.any():
-                    continue
-                u = np.full(len(z), -1)
-                v = np.full(len(z), -1)
-                u[front] = np.floor(K[0, 0] * pc[front, 0] / z[front] + K[0, 2]).astype(int)
-                v[front] = np.floor(K[1, 1] * pc[front, 1] / z[front] + K[1, 2]).astype(int)
-                ok = front & (u >= 0) & (u < w) & (v >= 0) & (v < h)
-                if not ok.any():
-                    continue
-                idx = np.flatnonzero(ok)
-                dm = depth[v[idx], u[idx]]
-                clear = (dm <= 0) | (dm >= z[idx] - tol)
-                idx = idx[clear]
-                if not len(idx):
-                    continue
-                rho = np.linalg.norm(pc[idx], axis=1)
-                g = K[0, 0] * K[1, 1] / rho ** 2
-                uz = np.abs(pc[idx] @ n_c) / rho
-                b, bu = self.best[(rec.id, s.id)], self.uz[(rec.id, s.id)]
-                better = g > b[idx]
-                b[idx[better]] = g[better]
-                bu[idx[better]] = uz[better]
+                key = (rec.id, s.id)
+                if key in self._static_rows:
+                    static_take.append(self._static_rows[key])
+                else:
+                    moving.append((key, pts))
+        if not static_take and not moving:
+            return
+        # the points of every surface in reach (static ones from the kept world array), their
+        # flat index, and which surface each belongs to (for the one-row products)
+        rows = np.concatenate([np.arange(sl.start, sl.stop) for sl in static_take]) if static_take \
+            else np.zeros(0, dtype=np.int64)
+        parts = [self._static_pts[rows]] + [p for _, p in moving]
+        index = [self._static_index[rows]] + [self._offset[k] + np.arange(len(p)) for k, p in moving]
+        sizes = [sl.stop - sl.start for sl in static_take] + [len(p) for _, p in moving]
+        pts = np.concatenate(parts)
+        flat = np.concatenate(index)
+        surf = np.repeat(np.arange(len(sizes)), sizes)
+        pc = pts @ R.T + t
+        starts = np.cumsum([0] + sizes[:-1])
+        for i in np.flatnonzero(np.asarray(sizes) == 1):  # a one-point surface: numpy's one-row product
+            r0 = int(starts[i])
+            pc[r0:r0 + 1] = pts[r0:r0 + 1] @ R.T + t
+        z = pc[:, 2]
+        front = z > 0.05
+        if not front.any():
+            return
+        u = np.full(len(z), -1)
+        v = np.full(len(z), -1)
+        u[front] = np.floor(K[0, 0] * pc[front, 0] / z[front] + K[0, 2]).astype(int)
+        v[front] = np.floor(K[1, 1] * pc[front, 1] / z[front] + K[1, 2]).astype(int)
+        ok = front & (u >= 0) & (u < w) & (v >= 0) & (v < h)
+        if not ok.any():
+            return
+        idx = np.flatnonzero(ok)
+        dm = depth[v[idx], u[idx]]
+        clear = (dm <= 0) | (dm >= z[idx] - tol)
+        idx = idx[clear]
+        if not len(idx):
+            return
+        sel = pc[idx]
+        rho = np.linalg.norm(sel, axis=1)
+        g = K[0, 0] * K[1, 1] / rho ** 2
+        uz = sel @ n_c
+        per_surface = np.bincount(surf[idx], minlength=len(sizes))
+        for i in np.flatnonzero(per_surface == 1):  # one point in view: numpy's one-row product
+            j = np.flatnonzero(surf[idx] == i)
+            uz[j] = sel[j] @ n_c
+        uz = np.abs(uz) / rho
+        at = flat[idx]
+        better = g > self._best_flat[at]
+        self._best_flat[at[better]] = g[better]
+        self._uz_flat[at[better]] = uz[better]
 
     def covered_fraction(self, receptacle_id: str, size) -> float:
         """Area-weighted share of the receptacle's surfaces (those with the free height for an

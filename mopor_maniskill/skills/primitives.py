@@ -20,6 +20,7 @@ from mopor_maniskill.core.navgrid import M2D, Geodesics
 from mopor_maniskill.core.status import SkillStatus
 from mopor_maniskill.core.world_model import SkillResult
 from mopor_maniskill.perception import CameraFrame, PerceptionConfig, SceneMemory, detect
+from mopor_maniskill.perception.detect import detected_ids
 from mopor_maniskill.perception.floor_map import FloorEvidence
 from mopor_maniskill.perception.tracks import LearnedMemory
 
@@ -141,17 +142,18 @@ class SkillContext:
         try:
             frame = CameraFrame.from_obs(obs)
             table = self.env.unwrapped.segment_table
-            boxes = gt_boxes(self.env)
+            # the simulator boxes only where a gt pipeline reads them; the watch needs only ids
+            boxes = gt_boxes(self.env) if any(p.config.mode == "gt" for p in self.perceivers) else None
             self.n_views += 1
             for p in self.perceivers:
                 p.memory.add(detect(frame, table, p.config, gt_boxes=boxes, labels=p.labels, rng=p.rng))
                 if p.floor is not None:
                     p.floor.add(frame)
-            seen = detect(frame, table, self.watch, gt_boxes=boxes)
+            seen = detected_ids(frame, table, self.watch.min_pixels)  # the watch: gt, no noise
             if self.coverage is not None:
                 self.coverage.add_view(frame)
-            return ({d.instance_id for d in seen if d.kind == "object"},
-                    {d.instance_id for d in seen if d.kind == "receptacle"})
+            return ({iid for kind, iid in seen if kind == "object"},
+                    {iid for kind, iid in seen if kind == "receptacle"})
         finally:
             self.perception_s += time.perf_counter() - t
 

@@ -15,7 +15,7 @@ from scipy import ndimage
 from scipy.sparse.csgraph import dijkstra
 
 from .errors import NavGridError
-from .raycast import LineOfSight, segment_cells, segments_clear
+from .raycast import LineOfSight, point_clear, segment_cells, segments_clear
 
 
 @runtime_checkable
@@ -226,7 +226,7 @@ class Geodesics:
             # moves _EDGE_EPS cells into its own cell, or no segment from it could be clear
             pxy = qxy
             gq = g.world_to_grid(q)
-            if not segments_clear(self._blocked, gq, gq)[0]:
+            if not point_clear(self._blocked, gq):
                 f = np.clip(gq - np.array([row, col]), -0.5 + _EDGE_EPS, 0.5 - _EDGE_EPS)
                 p = g.cell_to_world(np.array([row, col]) + f)
                 pxy = (float(p[0]), float(p[1]))

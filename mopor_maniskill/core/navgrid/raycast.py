@@ -3,14 +3,17 @@ touches only free ones (the plain reference test and the coarse-grid accelerated
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .errors import NavGridError
 
-__all__ = ["LineOfSight", "segment_cells", "segments_clear"]
+__all__ = ["LineOfSight", "point_clear", "segment_cells", "segments_clear"]
 
 _EPS = 1e-9          # cell units; makes segment tests closed (touching a corner counts)
 _LOS_BATCH = 1 << 21  # columns per vectorised line-of-sight batch (memory bound)
+_RECT_PAIRS_AT_ONCE = 1 << 14  # segment-rectangle pairs tested in one go by LineOfSight._hits_rects
 
 
 def segment_cells(a_rc, b_rc) -> np.ndarray:
@@ -134,6 +137,19 @@ def segments_clear(blocked: np.ndarray, a_rc, b_rc) -> np.ndarray:
     return out
 
 
+def point_clear(blocked: np.ndarray, rc) -> bool:
+    """Whether the cells a grid point ``(row, col)`` touches (its own, and those whose border it
+    lies on) are all inside the grid and free: :func:`segments_clear` of the zero-length
+    segment from the point to itself, without the walk."""
+    r, c = float(rc[0]), float(rc[1])
+    r0, r1 = math.ceil(r - 0.5 - _EPS), math.floor(r + 0.5 + _EPS)
+    c0, c1 = math.ceil(c - 0.5 - _EPS), math.floor(c + 0.5 + _EPS)
+    h, w = blocked.shape
+    if r0 < 0 or c0 < 0 or r1 >= h or c1 >= w:
+        return False
+    return not blocked[r0:r1 + 1, c0:c1 + 1].any()
+
+
 def _clear_batch(blocked, a, b):
     h, w = blocked.shape
     rows, cols, seg = _touched(a, b)
@@ -202,6 +218,18 @@ class LineOfSight:
         xmin, xmax = np.minimum(a[:, 1], b[:, 1]), np.maximum(a[:, 1], b[:, 1])
         dy, dx = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
         ady, adx = np.abs(dy), np.abs(dx)
+        if len(a) * len(self.rects) <= _RECT_PAIRS_AT_ONCE:
+            # few segments (a path's or a distance query's own segment): every rectangle at
+            # once, the same tests on the same numbers as the loop below
+            R = self.rects
+            cy, cx, hy, hx = (R[:, 0] + R[:, 1]) / 2, (R[:, 2] + R[:, 3]) / 2, (R[:, 1] - R[:, 0]) / 2, \
+                (R[:, 3] - R[:, 2]) / 2
+            near = (ymin[None, :] <= R[:, 1, None]) & (ymax[None, :] >= R[:, 0, None]) \
+                & (xmin[None, :] <= R[:, 3, None]) & (xmax[None, :] >= R[:, 2, None])
+            ri, si = np.nonzero(near)
+            cross = np.abs(dx[si] * (cy[ri] - a[si, 0]) - dy[si] * (cx[ri] - a[si, 1]))
+            hit[si[cross <= hy[ri] * adx[si] + hx[ri] * ady[si] + 1e-9]] = True
+            return hit
         live = np.arange(len(a))
         for r0, r1, c0, c1 in self.rects:
             cy, cx, hy, hx = (r0 + r1) / 2, (c0 + c1) / 2, (r1 - r0) / 2, (c1 - c0) / 2
