@@ -1,5 +1,4 @@
-"""DBSCAN labels, the same as open3d's ``PointCloud.cluster_dbscan``, for dense clouds in a fraction
-of its time.
+"""DBSCAN labels, the same as open3d's ``PointCloud.cluster_dbscan``, in a fraction of its time.
 
 Fusion (:mod:`.fusion`) keeps the largest DBSCAN cluster of every instance's pooled points. The
 clouds are dense (thousands of points within ``eps`` of each other), where a radius search per
@@ -9,8 +8,11 @@ cell or of two touching cells (26-neighbourhood) are closer than ``eps``, so a p
 neighbourhood of 27 cells holds at least ``min_points`` points is a core point, and core points
 of touching cells share a cluster, with no distance computed. Only the points of sparse
 neighbourhoods are counted exactly, and only clusters not yet joined are tested for a pair of
-core points closer than ``eps`` (k-d trees). A sparse cloud (many points in sparse
-neighbourhoods, or many clusters of touching cells) is handed to open3d itself. The labels then follow open3d's definition:
+core points closer than ``eps`` (k-d trees). A sparse cloud (few points per occupied cell, many
+points in sparse neighbourhoods, or many clusters of touching cells: a piece of furniture seen
+from afar) is labelled from every pair of points within ``eps``, found by one k-d tree query
+(:func:`_pair_labels`; a few times faster than open3d's radius search and set per point). Both
+ways the labels follow open3d's definition:
 clusters are numbered in the order of their lowest-index core point, a point that is not a core
 point joins the earliest cluster with a core point within ``eps``, and the rest is noise (-1).
 Distances exactly equal to ``eps`` (open3d: strictly closer; here: at most) are the one
@@ -26,14 +28,17 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-__all__ = ["MAX_GRID_CLUSTERS", "MAX_UNSURE_FRACTION", "dbscan_labels"]
+__all__ = ["MAX_GRID_CLUSTERS", "MAX_UNSURE_FRACTION", "MIN_POINTS_PER_CELL", "dbscan_labels"]
 
 MAX_UNSURE_FRACTION = 0.2
 """Above this fraction of points whose neighbourhood of cells is too sparse to call them core
-points, the cloud is sparse: its labels are open3d's own."""
+points, the cloud is sparse: its labels come from the pairs of points within ``eps``."""
+MIN_POINTS_PER_CELL = 2.0
+"""Below this mean of points per occupied cell the cloud is sparse: its labels come from every
+pair of points within ``eps`` at once, without the grid's work (which would hand it on)."""
 MAX_GRID_CLUSTERS = 24
-"""Above this many clusters of touching cells the cloud is sparse: its labels are open3d's own
-(a radius search per point is cheap there; the pairwise joining of clusters here is not)."""
+"""Above this many clusters of touching cells the cloud is sparse: its labels come from the pairs
+of points within ``eps`` (few there; the pairwise joining of clusters here is not cheap)."""
 
 _TOUCHING = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)], dtype=np.int64)
 
@@ -74,6 +79,8 @@ def dbscan_labels(points: np.ndarray, eps: float, min_points: int) -> np.ndarray
     span = cells.max(0) + 3
     key = ((cells[:, 0] + 1) * span[1] + cells[:, 1] + 1) * span[2] + cells[:, 2] + 1
     ukey, cell_of, per_cell = np.unique(key, return_inverse=True, return_counts=True)
+    if n < MIN_POINTS_PER_CELL * len(ukey):  # sparse: the grid would hand it on anyway
+        return _pair_labels(pts, eps, min_points)
     cell_of = cell_of.reshape(-1)
     ucells = cells[_first_index(cell_of, len(ukey))]
     # neighbour cells of each occupied cell (index into ukey, or -1)
@@ -87,7 +94,7 @@ def dbscan_labels(points: np.ndarray, eps: float, min_points: int) -> np.ndarray
     core = near[cell_of] >= min_points
     unsure = np.flatnonzero(~core)
     if len(unsure) > MAX_UNSURE_FRACTION * n:  # a sparse cloud: the grid gains nothing there
-        return _open3d_labels(pts, eps, min_points)
+        return _pair_labels(pts, eps, min_points)
     if len(unsure):
         tree = cKDTree(pts)
         counts = tree.query_ball_point(pts[unsure], eps, return_length=True)
@@ -107,10 +114,10 @@ def dbscan_labels(points: np.ndarray, eps: float, min_points: int) -> np.ndarray
     _, comp_of_cell = connected_components(graph, directed=False)
     comp = np.unique(comp_of_cell[cell_of[core_idx]], return_inverse=True)[1].reshape(-1)  # per core point
     if comp.max() >= MAX_GRID_CLUSTERS:  # a sparse cloud: the grid gains nothing there
-        return _open3d_labels(pts, eps, min_points)
+        return _pair_labels(pts, eps, min_points)
     uf = _UnionFind(int(comp.max()) + 1)
     if not _join_near_clusters(pts[core_idx], comp, uf, eps, budget=n):
-        return _open3d_labels(pts, eps, min_points)
+        return _pair_labels(pts, eps, min_points)
 
     root = np.array([uf.find(int(c)) for c in range(len(uf.parent))])[comp]
     _, first, which = np.unique(root, return_index=True, return_inverse=True)  # core_idx ascending: first = lowest
@@ -127,11 +134,38 @@ def dbscan_labels(points: np.ndarray, eps: float, min_points: int) -> np.ndarray
     return labels
 
 
-def _open3d_labels(pts: np.ndarray, eps: float, min_points: int) -> np.ndarray:
-    import open3d as o3d  # heavy import, only for sparse clouds
-
-    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
-    return np.asarray(pc.cluster_dbscan(eps=eps, min_points=min_points), dtype=np.int64)
+def _pair_labels(pts: np.ndarray, eps: float, min_points: int) -> np.ndarray:
+    """open3d's labels of a sparse cloud from every pair of points within ``eps`` (one k-d tree
+    query, ``query_pairs``) rather than a radius search and a set per point: a point is core when
+    it and its neighbours number ``min_points``; core points closer than ``eps`` share a cluster
+    (connected components), numbered by their lowest-index core point; any other point joins
+    the earliest cluster with a core point within ``eps``, or is noise. A few times faster than
+    open3d where each point has tens of neighbours, as in the furniture clouds."""
+    n = len(pts)
+    labels = np.full(n, -1, dtype=np.int64)
+    pairs = cKDTree(pts).query_pairs(eps, output_type="ndarray")
+    i, j = pairs[:, 0], pairs[:, 1]
+    count = 1 + np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
+    core = count >= min_points
+    core_idx = np.flatnonzero(core)
+    if len(core_idx) == 0:
+        return labels
+    both = core[i] & core[j]
+    graph = coo_matrix((np.ones(int(both.sum()), dtype=bool), (i[both], j[both])), shape=(n, n))
+    _, comp = connected_components(graph, directed=False)
+    _, first, which = np.unique(comp[core_idx], return_index=True, return_inverse=True)  # first = lowest index
+    rank = np.empty(len(first), dtype=np.int64)
+    rank[np.argsort(first)] = np.arange(len(first))
+    labels[core_idx] = rank[which.reshape(-1)]
+    # border points: the lowest label among their core neighbours
+    big = np.iinfo(np.int64).max
+    border = np.full(n, big, dtype=np.int64)
+    for a, b in ((i, j), (j, i)):
+        m = ~core[a] & core[b]
+        np.minimum.at(border, a[m], labels[b[m]])
+    has = ~core & (border < big)
+    labels[has] = border[has]
+    return labels
 
 
 def _first_index(groups: np.ndarray, n_groups: int) -> np.ndarray:

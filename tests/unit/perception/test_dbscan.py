@@ -31,6 +31,22 @@ def test_labels_equal_open3d_on_clouds_of_blobs_and_noise(seed):
         np.testing.assert_array_equal(dbscan_labels(pts, eps, min_points), _open3d(pts, eps, min_points))
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_labels_equal_open3d_on_sparse_clouds_of_many_patches(seed):
+    # furniture seen from afar: points ~1 cm apart on many small patches, fewer than two per grid
+    # cell, so the labels come from the pairs of points within eps (not the grid)
+    rng = np.random.default_rng(100 + seed)
+    patches = []
+    for _ in range(int(rng.integers(20, 40))):
+        n = int(rng.integers(5, 150))
+        uv = rng.uniform(0, 1, size=(n, 2)) * rng.uniform(0.03, 0.3, 2)
+        patches.append(np.column_stack([uv, np.zeros(n)]) + rng.uniform(-1.0, 1.0, 3))
+    pts = np.concatenate(patches + [pts for pts in [patches[0][:5]]])  # a few duplicate points too
+    pts = pts[rng.permutation(len(pts))]
+    for eps, min_points in ((0.05, 3), (0.03, 5), (0.08, 1)):
+        np.testing.assert_array_equal(dbscan_labels(pts, eps, min_points), _open3d(pts, eps, min_points))
+
+
 def test_a_dense_object_cloud_is_one_cluster_and_far_points_are_noise():
     rng = np.random.default_rng(0)
     blob = rng.normal(size=(3000, 3)) * 0.02
