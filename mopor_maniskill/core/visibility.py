@@ -172,23 +172,33 @@ def _project(points: np.ndarray, cam_pos, cam_R, cfg: VisibilityConfig, border: 
 
 
 def _rays_blocked(origin: np.ndarray, targets: np.ndarray, boxes: np.ndarray) -> np.ndarray:
-    """For each target point, whether the segment camera -> point crosses any box (slab test)."""
+    """For each target point, whether the segment camera -> point crosses any box (slab test).
+    One axis at a time (entry the latest slab entry, exit the earliest exit), in place: the same
+    numbers as the three axes at once, with a fifth of the temporary arrays."""
     if len(boxes) == 0 or len(targets) == 0:
         return np.zeros(len(targets), dtype=bool)
     d = targets - origin  # (K, 3), parameter t in [0, 1]
+    lo = boxes[:, :3] - origin
+    hi = boxes[:, 3:] - origin
+    inside = (origin >= boxes[:, :3]) & (origin <= boxes[:, 3:])
+    enter = leave = None
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = 1.0 / d
-    lo = boxes[None, :, :3]
-    hi = boxes[None, :, 3:]
-    t1 = (lo - origin) * inv[:, None, :]
-    t2 = (hi - origin) * inv[:, None, :]
-    # a zero direction component: inside the slab -> (-inf, inf), outside -> empty
-    par = (d[:, None, :] == 0)
-    inside = (origin >= boxes[None, :, :3]) & (origin <= boxes[None, :, 3:])
-    tmin = np.where(par, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2))
-    tmax = np.where(par, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2))
-    enter = tmin.max(axis=2)
-    leave = tmax.min(axis=2)
+        for a in range(3):
+            t1 = inv[:, a, None] * lo[None, :, a]
+            t2 = inv[:, a, None] * hi[None, :, a]
+            tmin = np.minimum(t1, t2)
+            tmax = np.maximum(t1, t2, out=t1)
+            # a zero direction component: inside the slab -> (-inf, inf), outside -> empty
+            par = np.flatnonzero(d[:, a] == 0)
+            if len(par):
+                tmin[par] = np.where(inside[:, a], -np.inf, np.inf)
+                tmax[par] = np.where(inside[:, a], np.inf, -np.inf)
+            if enter is None:
+                enter, leave = tmin, tmax
+            else:
+                np.maximum(enter, tmin, out=enter)
+                np.minimum(leave, tmax, out=leave)
     hit = (enter <= leave) & (leave > 1e-6) & (enter < 1.0 - 1e-4)
     return hit.any(axis=1)
 

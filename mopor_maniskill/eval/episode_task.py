@@ -6,6 +6,7 @@ from __future__ import annotations
 import gc
 import math
 import time
+from collections import OrderedDict
 
 import gymnasium as gym
 import torch
@@ -22,7 +23,7 @@ from .rows import EpisodeRow
 from .runner import EpisodeRunner, where
 from .video import FrameRecorder
 
-__all__ = ["episode_row", "freeze_process_objects", "make_env", "run_episode_task"]
+__all__ = ["episode_row", "freeze_process_objects", "generated_episode", "make_env", "run_episode_task"]
 
 
 def make_env(spec: EpisodeSpec, config: EvalConfig, video: bool = False):
@@ -35,6 +36,24 @@ def make_env(spec: EpisodeSpec, config: EvalConfig, video: bool = False):
 
 
 _gc_frozen = False
+_SPECS_KEPT = 8
+_specs: OrderedDict[tuple[str, int, int], dict] = OrderedDict()
+
+
+def generated_episode(split: str, seed: int, index: int) -> EpisodeSpec:
+    """:func:`~mopor_maniskill.benchmark.generator.generate_episode`, kept for the last few
+    episodes of this process: an evaluation runs each episode's methods one after the other, and
+    generation is deterministic, so the second method's episode is the first one's, read back
+    from its document (which round-trips exactly) rather than generated again."""
+    key = (str(split), int(seed), int(index))
+    if key in _specs:
+        _specs.move_to_end(key)
+        return EpisodeSpec.from_dict(_specs[key])
+    spec = generate_episode(split, seed, index)
+    _specs[key] = spec.to_dict()
+    while len(_specs) > _SPECS_KEPT:
+        _specs.popitem(last=False)
+    return spec
 
 
 def freeze_process_objects() -> None:
@@ -64,7 +83,7 @@ def run_episode_task(task) -> EpisodeRow:
         if task.episode is not None:
             spec = EpisodeSpec.from_dict(task.episode)
         else:
-            spec = generate_episode(task.split, task.seed, task.index)
+            spec = generated_episode(task.split, task.seed, task.index)
         video = bool(task.config.video_dir)
         env = make_env(spec, task.config, video)
         env.reset()

@@ -88,5 +88,8 @@ class MoPORBase(BaseAgent):
         CPU sim read straight from its articulations (the values ``get_qpos`` would give, without
         the tensor round trip: the skills read it every control step)."""
         if not self.scene.gpu_sim_enabled:
-            return np.stack([art.qpos[:3] for art in self.robot._objs])
+            objs = self.robot._objs
+            if len(objs) == 1:  # one env: its (fresh) qpos array, without the stack
+                return objs[0].qpos[None, :3]
+            return np.stack([art.qpos[:3] for art in objs])
         return self.robot.get_qpos()[:, :3].cpu().numpy()
