@@ -14,6 +14,7 @@ __all__ = ["LineOfSight", "point_clear", "segment_cells", "segments_clear"]
 _EPS = 1e-9          # cell units; makes segment tests closed (touching a corner counts)
 _LOS_BATCH = 1 << 21  # columns per vectorised line-of-sight batch (memory bound)
 _RECT_PAIRS_AT_ONCE = 1 << 14  # segment-rectangle pairs tested in one go by LineOfSight._hits_rects
+_PLAIN_WALK_UP_TO = 128  # LineOfSight.clear walks this many segments or fewer cell by cell (segments_clear)
 
 
 def segment_cells(a_rc, b_rc) -> np.ndarray:
@@ -165,12 +166,14 @@ class LineOfSight:
     """Exact segment tests against a blocked grid, sped up by a coarse grid of ``factor`` x
     ``factor`` blocks: a segment touching a fully blocked block is blocked, blocks that are
     fully free need no look, and only the part of a segment inside a mixed block is checked
-    cell by cell (the segment clipped to that block). Same answers as :func:`segments_clear`."""
+    cell by cell (the segment clipped to that block). Same answers as :func:`segments_clear`,
+    which a batch of few segments left by the rectangle test gets (less set-up than the blocks)."""
 
     CLEAN, MIXED, SOLID = 0, 1, 2
 
     def __init__(self, blocked: np.ndarray, factor: int = 4):
         self.f = int(factor)
+        self.blocked = np.asarray(blocked, dtype=bool)
         h, w = blocked.shape
         H, W = -(-h // self.f), -(-w // self.f)
         P = np.ones((H * self.f, W * self.f), dtype=bool)   # outside the grid counts as blocked
@@ -257,7 +260,10 @@ class LineOfSight:
         b = np.asarray(b_rc, dtype=float).reshape(-1, 2)
         out = ~self._hits_rects(a, b)
         live = np.flatnonzero(out)
-        out[live] = self._clear_walk(a[live], b[live])
+        if len(live) <= _PLAIN_WALK_UP_TO:  # few segments: the plain walk costs less set-up
+            out[live] = segments_clear(self.blocked, a[live], b[live])
+        else:
+            out[live] = self._clear_walk(a[live], b[live])
         return out
 
     def _clear(self, a, b):

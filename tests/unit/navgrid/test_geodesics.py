@@ -330,8 +330,10 @@ def test_fast_line_of_sight_matches_the_reference(seed):
     a[::3] = np.round(a[::3])                 # cell centres: exact diagonals and ties
     b[::3] = np.round(b[::3])
     b[::7] = a[::7]                           # zero-length segments
-    fast = LineOfSight(blocked, factor=int(rng.choice([2, 4]))).clear(a, b)
-    np.testing.assert_array_equal(fast, segments_clear(blocked, a, b))
+    los = LineOfSight(blocked, factor=int(rng.choice([2, 4])))
+    np.testing.assert_array_equal(los.clear(a, b), segments_clear(blocked, a, b))
+    # the block walk itself (clear() hands a batch of few segments to the plain walk)
+    np.testing.assert_array_equal(los._clear_walk(a, b), segments_clear(blocked, a, b))
 
 
 # ----------------------------------------------------------------------------- random partition maps
