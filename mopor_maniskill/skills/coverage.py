@@ -75,6 +75,7 @@ class SurfaceCoverage:
         self.uz: dict[tuple[str, str], np.ndarray] = {}  # |u_z| of the view that gave it
         self._area: dict[tuple[str, str], float] = {}
         self._offset: dict[tuple[str, str], int] = {}  # first index of a surface's points in the flat arrays
+        self._frames: dict[tuple[str, str], tuple[tuple[bytes, bytes], np.ndarray]] = {}  # link poses, kept
         n = 0
         for rec in self.spec.receptacles:
             for s in rec.surfaces:
@@ -108,16 +109,30 @@ class SurfaceCoverage:
         self.image_size: tuple[int, int] | None = None
         """(height, width) of the last view taken in."""
 
-    def _points(self, rec, s, closed_too: bool = False) -> np.ndarray | None:
+    def _points(self, rec, s, closed_too: bool = False, qpos=None) -> np.ndarray | None:
         """World sample points of surface ``s`` of ``rec`` where they stand now; None for a
-        closed enclosure unless ``closed_too``."""
+        closed enclosure unless ``closed_too`` (``qpos``: the receptacle's joints, if read)."""
         key = (rec.id, s.id)
-        if not closed_too and s.enclosed and not is_enclosure_open(self.env, rec.id, s.id):
+        if not closed_too and s.enclosed and not is_enclosure_open(self.env, rec.id, s.id, qpos):
             return None
         if key in self._world:
             return self._world[key]
-        T = _surface_T(self.env, rec, s.link)
+        T = self._link_T(rec, s.link)
         return self._local[key] @ T[:3, :3].T + T[:3, 3]
+
+    def _link_T(self, rec, link: str) -> np.ndarray:
+        """The surface link's frame in the world now; on the CPU sim kept while the link's pose
+        (the float32 pose the frame is computed from) stays the same, as a closed door's does."""
+        u = self.env.unwrapped
+        if u.gpu_sim_enabled:
+            return _surface_T(self.env, rec, link)
+        pose = u.scene_builder.receptacles[rec.id].links_map[link]._objs[0].entity_pose
+        now = (pose.p.tobytes(), pose.q.tobytes())
+        kept = self._frames.get((rec.id, link))
+        if kept is None or kept[0] != now:
+            kept = (now, _surface_T(self.env, rec, link))
+            self._frames[(rec.id, link)] = kept
+        return kept[1]
 
     def add_view(self, frame: CameraFrame) -> None:
         """Take in one view: raise each in-view point's best density.
@@ -139,8 +154,11 @@ class SurfaceCoverage:
             reach = math.hypot(*rec.size[:2]) / 2 + 8.0
             if math.hypot(rec.pose.x - cam[0], rec.pose.y - cam[1]) > reach:
                 continue
+            # the joints once per receptacle and view (nothing moves within a view)
+            qpos = self.env.unwrapped.receptacle_qpos(rec.id) \
+                if rec.articulated and any(s.enclosed for s in rec.surfaces) else None
             for s in rec.surfaces:
-                pts = self._points(rec, s)
+                pts = self._points(rec, s, qpos=qpos)
                 if pts is None:
                     continue
                 key = (rec.id, s.id)

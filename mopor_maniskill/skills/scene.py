@@ -318,13 +318,15 @@ def enclosure_joints(spec: EpisodeSpec, receptacle_id: str, surface_id: str) -> 
     return (s.joint,)
 
 
-def is_enclosure_open(env, receptacle_id: str, surface_id: str) -> bool:
+def is_enclosure_open(env, receptacle_id: str, surface_id: str, qpos=None) -> bool:
+    """Whether every joint that must be open to reach the surface is (``qpos``: the receptacle's
+    joint positions now, when the caller has read them already)."""
     u = env.unwrapped
     rec = u.episode_spec.receptacle(receptacle_id)
     names = enclosure_joints(u.episode_spec, receptacle_id, surface_id)
     if not names:
         return True
-    q = u.receptacle_qpos(receptacle_id)
+    q = u.receptacle_qpos(receptacle_id) if qpos is None else qpos
     idx = {j.name: i for i, j in enumerate(rec.joints)}
     return all(q[idx[n]] >= rec.joint(n).lower + OPEN_FRACTION * (rec.joint(n).upper - rec.joint(n).lower)
                for n in names)

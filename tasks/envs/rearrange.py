@@ -389,6 +389,8 @@ class MoPORRearrangeEnv(BaseEnv):
 
     def receptacle_qpos(self, receptacle_id: str) -> np.ndarray:
         art = self.scene_builder.receptacles[receptacle_id]
+        if not self.gpu_sim_enabled:  # the array get_qpos() wraps on the CPU sim, without the tensor
+            return art._objs[0].qpos
         return art.get_qpos()[0].cpu().numpy()
 
     # ------------------------------------------------------------------ evaluation
