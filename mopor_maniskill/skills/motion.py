@@ -47,6 +47,12 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+def _clamp(x, lo: float, hi: float):
+    """``np.clip(x, lo, hi)``'s value for one number (a NaN stays NaN, -0.0 stays -0.0), without
+    numpy's dispatch (the drive clamps its turn every control step)."""
+    return min(max(x, lo), hi)
+
+
 # wrappers that only pass a step through (gymnasium's and ManiSkill's registration wrappers):
 # below any other wrapper (a recorder that films each step, a user's) every step goes through it
 _PASS_THROUGH_WRAPPERS = frozenset({
@@ -110,7 +116,7 @@ def drive_along(env, waypoints: Sequence[Sequence[float]], speed_m_s: float = 1.
                 heading = math.atan2(delta[1], delta[0])
                 dyaw = _wrap(heading - target[2])
                 max_turn = turn_rad_s * dt
-                target[2] = target[2] + float(np.clip(dyaw, -max_turn, max_turn))
+                target[2] = target[2] + float(_clamp(dyaw, -max_turn, max_turn))
                 # translate while turning only once roughly facing the way
                 if abs(dyaw) < math.radians(60):
                     move = min(dist, speed_m_s * dt)
@@ -143,7 +149,7 @@ def turn_to(env, yaw: float, turn_rad_s: float = 2.0, max_steps: int = 200,
     steps = 0
     while steps < max_steps:
         dyaw = _wrap(yaw - target[2])
-        target[2] += float(np.clip(dyaw, -turn_rad_s * dt, turn_rad_s * dt))
+        target[2] += float(_clamp(dyaw, -turn_rad_s * dt, turn_rad_s * dt))
         obs = None if kinematic and step_base_kinematic(env, target) else step_base(env, target)
         steps += 1
         if on_step is not None:
