@@ -57,6 +57,7 @@ TARGETS = (
     ("mopor_maniskill.tasks.envs.rearrange", "MoPORRearrangeEnv.step", "section", "physics"),
     ("mopor_maniskill.tasks.envs.rearrange", "MoPORRearrangeEnv.step_base", "section", "physics"),
     ("mopor_maniskill.tasks.envs.rearrange", "MoPORRearrangeEnv.get_obs", "section", "rendering"),
+    ("mopor_maniskill.tasks.envs.rearrange", "MoPORRearrangeEnv.render_view", "section", "rendering"),
     ("mopor_maniskill.tasks.envs.rearrange", "MoPORRearrangeEnv.reset", "section", "env reset"),
     ("mopor_maniskill.core.navgrid.geodesics", "Geodesics.path", "section", "geodesics"),
     ("mopor_maniskill.core.navgrid.geodesics", "Geodesics.distance_matrix", "section", "geodesics"),
@@ -140,7 +141,7 @@ def _count_sim(env_cls) -> None:
     """Count control steps, physics substeps and rendered views on the env class."""
     for k in ("control_steps", "substeps", "views"):
         setattr(env_cls, "_bench_" + k, 0)
-    step, get_obs = env_cls.step, env_cls.get_obs
+    step, sensor_data = env_cls.step, env_cls._get_obs_sensor_data
     lean = env_cls.__dict__.get("step_base")
 
     def counted_step(self, *a, **k):
@@ -148,12 +149,11 @@ def _count_sim(env_cls) -> None:
         env_cls._bench_substeps += self._sim_steps_per_control
         return step(self, *a, **k)
 
-    def counted_obs(self, *a, **k):
-        if not (self._in_step and not self.render_sensors_on_step and self._last_sensor_obs is not None):
-            env_cls._bench_views += 1
-        return get_obs(self, *a, **k)
+    def counted_sensor_data(self, *a, **k):  # a rendered view, by get_obs or the lean render_view
+        env_cls._bench_views += 1
+        return sensor_data(self, *a, **k)
 
-    env_cls.step, env_cls.get_obs = counted_step, counted_obs
+    env_cls.step, env_cls._get_obs_sensor_data = counted_step, counted_sensor_data
     if lean is not None:
         def counted_lean(self, *a, **k):
             took = lean(self, *a, **k)

@@ -165,7 +165,11 @@ class SkillContext:
     def current_obs(self):
         """An observation rendered in the current state (the last step's, when it rendered)."""
         if self.last_obs is None:
-            self.last_obs = self.env.unwrapped.get_obs() if not self.step_frames_current else motion.hold(self.env, 1)
+            if self.step_frames_current:
+                self.last_obs = motion.hold(self.env, 1)
+            else:  # the camera part only, where the env has it (perception reads no more)
+                u = self.env.unwrapped
+                self.last_obs = u.render_view() if hasattr(u, "render_view") else u.get_obs()
         return self.last_obs
 
 

@@ -249,6 +249,18 @@ class MoPORRearrangeEnv(BaseEnv):
         self._elapsed_steps += 1
         return True
 
+    def render_view(self) -> dict:
+        """The camera part of ``get_obs()`` rendered now: ``sensor_param`` and ``sensor_data``, the
+        same arrays, without the ``agent`` and ``extra`` parts and the ``evaluate()`` behind them,
+        which the skills' perception never reads (docs/design.md, "Simulation cost"). Where the
+        observation mode is not an image mode with texture transforms (state, point cloud, raw
+        sensor data, a flattened state part) this is ``get_obs()`` itself."""
+        if self._obs_mode in ("none", "state", "state_dict", "pointcloud", "sensor_data") or self.obs_mode_struct.state:
+            return self.get_obs()
+        obs = {"sensor_param": self.get_sensor_params(), "sensor_data": self._get_obs_sensor_data(True)}
+        self._last_sensor_obs = dict(obs)
+        return obs
+
     # ------------------------------------------------------------------ ManiSkill hooks
     def _get_obs_with_sensor_data(self, info: dict, apply_texture_transforms: bool = True) -> dict:
         if self._in_step and not self.render_sensors_on_step and self._last_sensor_obs is not None:

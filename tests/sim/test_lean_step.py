@@ -54,3 +54,19 @@ def test_a_wrapper_that_watches_the_steps_sees_every_control_step(make_small_env
     r = motion.drive_along(env, [(p[0] + 0.5, p[1])], max_steps=100)
     assert r.steps > 0 and env.n == r.steps
     env.close()
+
+
+def test_the_lean_view_is_the_camera_part_of_get_obs(make_small_env):
+    # the skills render a processed view with render_view(): the same arrays get_obs() gives
+    env = make_small_env()
+    u = env.unwrapped
+    p = motion.base_pose(env)
+    motion.drive_along(env, [(p[0] + 0.4, p[1])], max_steps=60)
+    lean, full = u.render_view(), u.get_obs()
+    assert set(lean) == {"sensor_param", "sensor_data"}
+    for part in ("sensor_param", "sensor_data"):
+        for cam, data in full[part].items():
+            assert set(lean[part][cam]) == set(data)
+            for key, value in data.items():
+                np.testing.assert_array_equal(lean[part][cam][key].numpy(), value.numpy())
+    env.close()
