@@ -46,11 +46,15 @@ def main() -> int:
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--methods", nargs="+", default=["dsg-cql", "dsg-cql-beam", "hp"])
     ap.add_argument("--checkpoint", default=None, help="DSG-CQL weights (default: the shipped ones)")
+    ap.add_argument("--compare-checkpoint", default=None, help="also run every dsg-cql* method with these weights")
     ap.add_argument("--full", action="store_true", help="every object known from the start")
     ap.add_argument("--oracle-time-limit-s", type=float, default=2.0)
     args = ap.parse_args()
     planners = {m: make_planner(m, **({"checkpoint": args.checkpoint} if m.startswith("dsg-cql") else {}))
                 for m in args.methods}
+    if args.compare_checkpoint:  # the same instances with other weights, side by side
+        planners.update({f"{m}[compare]": make_planner(m, checkpoint=args.compare_checkpoint)
+                         for m in args.methods if m.startswith("dsg-cql")})
     ratios = {m: [] for m in planners}
     think = {m: [0.0, 0] for m in planners}
     print(f"split={args.split} seed={args.seed} episodes={args.episodes} "
