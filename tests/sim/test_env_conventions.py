@@ -52,18 +52,23 @@ def _leaves(tree):
         yield tree
 
 
-def _assert_obs_equal(a, b):
-    """Images, depth and segmentation exactly; float state (poses, camera matrices) to 1e-6: a pose
-    restored through set_state_dict may differ from the stepped one in the last bits."""
+def _assert_obs_equal(a, b, key=""):
+    """Images and segmentation exactly; float state (poses, camera matrices) to 1e-5: a pose
+    restored through set_state_dict may differ from the stepped one in the last bits (float32
+    camera matrices by 1.4e-6 at 4 m), and so
+    depth (whole millimetres) by 1 mm where a pixel's depth lies on a millimetre boundary (2 of 20
+    random action sequences: 8 pixels of 768)."""
     if isinstance(a, dict):
         assert a.keys() == b.keys()
         for k in a:
-            _assert_obs_equal(a[k], b[k])
+            _assert_obs_equal(a[k], b[k], k)
         return
     a = a.cpu().numpy() if torch.is_tensor(a) else np.asarray(a)
     b = b.cpu().numpy() if torch.is_tensor(b) else np.asarray(b)
     if np.issubdtype(a.dtype, np.floating):
-        assert a.shape == b.shape and np.allclose(a, b, rtol=0, atol=1e-6)
+        assert a.shape == b.shape and np.allclose(a, b, rtol=0, atol=1e-5)
+    elif key == "depth":
+        assert a.shape == b.shape and np.abs(a.astype(np.int64) - b.astype(np.int64)).max() <= 1
     else:
         assert np.array_equal(a, b)
 
@@ -166,6 +171,7 @@ def test_state_dict_round_trip_restores_the_observation(spec):
     try:
         u = env.unwrapped
         env.reset(seed=0)
+        env.action_space.seed(3)  # a sequence that ends with depth pixels on a millimetre boundary
         for _ in range(5):
             env.step(env.action_space.sample())
         state = u.get_state_dict()
