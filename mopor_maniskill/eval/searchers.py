@@ -311,10 +311,14 @@ class UODMSearch(ReceptacleSearch):
         return self.by_index(episode, oid, left)
 
     def by_probability(self, episode, oid, left):
+        """The candidates by posterior probability, the object's own goal receptacle last: the
+        first is where the planner's node sits, and a node on its own goal receptacle would price
+        the object's pick-place at almost nothing (the search goes by the index rule anyway)."""
         own = episode.wm.object(oid).location or self.prior(episode, oid)
         keep = set(left)
         own = own.without([r for r in own.probabilities if r not in keep])
-        return sorted(((r, own.probability(r)) for r in left), key=lambda t: (-t[1], t[0]))
+        goal = episode.agent.goal_receptacle(oid)
+        return sorted(((r, own.probability(r)) for r in left), key=lambda t: (t[0] == goal, -t[1], t[0]))
 
     def look(self, episode, action: Search) -> SearchLook:
         """With ``node="probable"`` the planner chose the object; where to look for it is the
