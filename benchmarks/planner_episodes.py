@@ -31,7 +31,7 @@ from mopor_maniskill.core.stand_points import StandPointMetric
 
 def episode_mdp(spec, full: bool):
     grid = M2D.from_episode(spec)
-    metric = StandPointMetric(spec, grid.geodesics, GeodesicDistance(grid))
+    metric = StandPointMetric.from_spec(spec, grid.geodesics, GeodesicDistance(grid))
     mdp = mdp_from_episode(spec, metric, seed=0)
     if full:  # every object's place known from the start (read by reset)
         mdp.observability = ["visible"] * len(mdp.observability)
@@ -50,8 +50,7 @@ def main() -> int:
     ap.add_argument("--full", action="store_true", help="every object known from the start")
     ap.add_argument("--oracle-time-limit-s", type=float, default=2.0)
     args = ap.parse_args()
-    planners = {m: make_planner(m, **({"checkpoint": args.checkpoint} if m.startswith("dsg-cql") else {}))
-                for m in args.methods}
+    planners = {m: make_planner(m, checkpoint=args.checkpoint) for m in args.methods}
     if args.compare_checkpoint:  # the same instances with other weights, side by side
         planners.update({f"{m}[compare]": make_planner(m, checkpoint=args.compare_checkpoint)
                          for m in args.methods if m.startswith("dsg-cql")})

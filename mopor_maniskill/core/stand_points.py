@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from .agent_model import REACH_M
+from .boxes import BoxArray, points_in_footprints
 from .episode import EpisodeSpec, ReceptacleSpec
 
 __all__ = ["StandPointMetric", "reach_is_clear", "reach_stand_points", "stand_candidates"]
@@ -49,13 +50,10 @@ def reach_is_clear(grid, rec, stand, xy) -> bool:
     occ = grid.occupied[rc[:, 0], rc[:, 1]]
     if not occ.any():
         return True
-    rc = rc[occ]
-    cx = grid.origin_xy[0] + (rc[:, 1] + 0.5) * res - rec.pose.x
-    cy = grid.origin_xy[1] + (rc[:, 0] + 0.5) * res - rec.pose.y
-    c, s = math.cos(rec.pose.yaw), math.sin(rec.pose.yaw)
-    lx, ly = c * cx + s * cy, -s * cx + c * cy
     grow = 0.75 * res
-    return bool(((np.abs(lx) <= rec.size[0] / 2 + grow) & (np.abs(ly) <= rec.size[1] / 2 + grow)).all())
+    footprint = BoxArray(np.array([[rec.pose.x, rec.pose.y, 0.0]]),
+                         np.array([[rec.size[0] / 2 + grow, rec.size[1] / 2 + grow, 1.0]]), np.array([rec.pose.yaw]))
+    return bool(points_in_footprints(grid.cell_to_world(rc[occ]), footprint).all())
 
 
 def reach_stand_points(geodesics, rec: ReceptacleSpec, xy) -> list[tuple[float, float]]:
@@ -86,33 +84,29 @@ class StandPointMetric:
     nearest floor cell, which may lie behind the wall. ``metric(p, q)`` is the shortest ``base``
     distance between a stand point for ``p`` and one for ``q`` (a point on no receptacle, like
     the agent's start, is its own stand; one with no reachable stand falls back to itself), a
-    lower bound on what the skills drive. The oracle plans with it (:meth:`__init__`, from the
-    spec) so that its order is optimal for the motion that is executed; the agent plans with one
-    over its own receptacle models (:meth:`for_models`). :meth:`pairwise` is memoised per pair
-    of stand points.
+    lower bound on what the skills drive. The oracle plans with it (:meth:`from_spec`) so that its
+    order is optimal for the motion that is executed; the agent plans with one over its own
+    receptacle models. :meth:`pairwise` is memoised per pair of stand points.
     """
 
-    def __init__(self, spec: EpisodeSpec, geodesics, base):
+    def __init__(self, receptacles, geodesics, base, placements=None):
+        """``receptacles``: anything with ``pose``, ``size`` and ``articulated`` (a spec's
+        ``ReceptacleSpec``, the agent's ``ReceptacleModel``); a point's receptacle is the one
+        whose footprint holds it, or ``placements[(x, y)]`` (rounded to 0.1 mm) where given."""
         self.geodesics = geodesics
         self.base = base
-        self._receptacles = list(spec.receptacles)
+        self._receptacles = list(receptacles)
+        self._on = dict(placements or {})
         self._stands: dict[tuple[float, float], list[tuple[float, float]]] = {}
-        self._on: dict[tuple[float, float], ReceptacleSpec] = {}
         self._rows: dict[tuple[float, float], dict[tuple[float, float], float]] = {}
-        for o in spec.objects:
-            for pl in (o.current, o.goal):
-                self._on[(round(pl.position[0], 4), round(pl.position[1], 4))] = spec.receptacle(pl.receptacle_id)
 
     @classmethod
-    def for_models(cls, models, geodesics, base) -> StandPointMetric:
-        """The metric over receptacles as the agent models them (anything with ``pose``,
-        ``size`` and ``articulated``, e.g. :class:`~mopor_maniskill.core.agent_episode.
-        ReceptacleModel`): a point's receptacle is the one whose footprint holds it."""
-        self = cls.__new__(cls)
-        self.geodesics, self.base = geodesics, base
-        self._receptacles = list(models)
-        self._stands, self._on, self._rows = {}, {}, {}
-        return self
+    def from_spec(cls, spec: EpisodeSpec, geodesics, base) -> StandPointMetric:
+        """The oracle's: the spec's receptacles, every object's current and goal place on the
+        receptacle the spec says."""
+        on = {(round(pl.position[0], 4), round(pl.position[1], 4)): spec.receptacle(pl.receptacle_id)
+              for o in spec.objects for pl in (o.current, o.goal)}
+        return cls(spec.receptacles, geodesics, base, on)
 
     def _receptacle_at(self, xy):
         rec = self._on.get((round(xy[0], 4), round(xy[1], 4)))

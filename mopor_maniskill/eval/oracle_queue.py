@@ -78,7 +78,7 @@ def oracle_planner(episode, resolution: CollisionResolution | None) -> OracleQue
     spec = episode.ctx.spec  # the oracle knows everything (and plans on the skills' map)
     planned = episode.planned_buffers
     planned.update({r.object_id: r.resolved_goal for r in (resolution or ()) if r.is_buffer})
-    stand_metric = StandPointMetric(spec, episode.ctx.geodesics, episode.skill_metric)
+    stand_metric = StandPointMetric.from_spec(spec, episode.ctx.geodesics, episode.skill_metric)
     start = (spec.agent_start.x, spec.agent_start.y)
 
     def buffer_search(object_index: int, goal, occupied):

@@ -181,12 +181,12 @@ class EpisodeRunner:
             ident = privileged.identity(truth)
             self.agent = self._fused(lambda: agent_episode_from_perception(
                 *ident, self.goal_objects, self.receptacles, self.goal_perceiver.floor))
-            self.metric = StandPointMetric.for_models(self.agent.models, self.agent.occupancy.geodesics,
-                                                      GeodesicDistance(self.agent.occupancy))
+            self.metric = StandPointMetric(self.agent.models, self.agent.occupancy.geodesics,
+                                           GeodesicDistance(self.agent.occupancy))
             support = self._perceived_support
         else:
             self.agent = privileged.agent_episode_from_spec(truth, self.ctx, self.goal_objects, self.receptacles)
-            self.metric = StandPointMetric.for_models(self.agent.models, self.ctx.geodesics, self.skill_metric)
+            self.metric = StandPointMetric(self.agent.models, self.ctx.geodesics, self.skill_metric)
             support = privileged.sim_support(self.env)
         self.collisions = KnownCollisions(self.agent, self.seed, support)
         return rep

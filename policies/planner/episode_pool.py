@@ -154,7 +154,7 @@ def pool_mdp(ep: PoolEpisode) -> RearrangementMDP:
 
     spec = EpisodeSpec.from_json(ep.spec_json, source=f"{ep.split}/{ep.seed}/{ep.index}")
     grid = M2D.from_episode(spec)
-    metric = TableMetric(StandPointMetric(spec, grid.geodesics, GeodesicDistance(grid)))
+    metric = TableMetric(StandPointMetric.from_spec(spec, grid.geodesics, GeodesicDistance(grid)))
     return mdp_from_episode(spec, metric, candidates=ep.candidates, seed=ep.index)
 
 

@@ -13,7 +13,7 @@ def test_stand_metric_is_shorter_than_centre_geodesics_and_straight_along_one_re
     spec = generate_episode("multi-10-po", 0, 4)
     grid = M2D.from_episode(spec)
     base = GeodesicDistance(grid)
-    m = StandPointMetric(spec, grid.geodesics, base)
+    m = StandPointMetric.from_spec(spec, grid.geodesics, base)
     pts = [o.current.position[:2] for o in spec.objects] + [o.goal.position[:2] for o in spec.objects]
     pairs = list(itertools.combinations(pts, 2))
     # centres snap to the nearest free cell, stands stand off a little: within a few cells of it
@@ -41,7 +41,7 @@ def test_oracle_plans_less_travel_with_stand_points_than_with_centres():
     grid = M2D.from_episode(spec)
     base = GeodesicDistance(grid)
     centre = oracle_solution(mdp_from_episode(spec, base, seed=0), 2.0)
-    stand = oracle_solution(mdp_from_episode(spec, StandPointMetric(spec, grid.geodesics, base), seed=0), 2.0)
+    stand = oracle_solution(mdp_from_episode(spec, StandPointMetric.from_spec(spec, grid.geodesics, base), seed=0), 2.0)
     assert stand.ttl_m < centre.ttl_m
 
 
@@ -52,7 +52,7 @@ def test_oracle_order_is_refined_for_the_stands_the_skills_take_in_turn():
     spec = generate_episode("multi-10-po", 0, 3)
     grid = M2D.from_episode(spec)
     base = GeodesicDistance(grid)
-    m = StandPointMetric(spec, grid.geodesics, base)
+    m = StandPointMetric.from_spec(spec, grid.geodesics, base)
     start = (spec.agent_start.x, spec.agent_start.y)
     plain = OraclePlanner(mdp_from_episode(spec, m, seed=0))
     plain.reset(0)
@@ -94,7 +94,6 @@ def test_the_oracle_plans_with_the_buffers_its_executor_will_use():
 def _privileged_agent(spec):
     from types import SimpleNamespace
 
-    from mopor_maniskill.core.world_model import ObjectEntry  # noqa: F401  (the entries are not needed here)
     from mopor_maniskill.eval.privileged import agent_episode_from_spec
 
     grid = M2D.from_episode(spec)
@@ -107,7 +106,7 @@ def test_agent_stand_metric_reaches_an_object_by_a_wall_from_its_own_room():
     spec = generate_episode("multi-10-po", 53, 7)
     agent, grid = _privileged_agent(spec)
     base = GeodesicDistance(grid)
-    m = StandPointMetric.for_models(agent.models, grid.geodesics, base)
+    m = StandPointMetric(agent.models, grid.geodesics, base)
     assert all(mod.articulated == spec.receptacle(mod.receptacle_id).articulated for mod in agent.models)
     for o in spec.objects:
         for pl in (o.current, o.goal):

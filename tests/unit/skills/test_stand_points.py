@@ -15,7 +15,7 @@ def test_no_stand_lies_in_a_pocket_cut_off_from_the_apartment():
     spec = generate_episode("multi-10-po", 23, 9)
     grid = M2D.from_episode(spec)
     geo = grid.geodesics
-    metric = StandPointMetric(spec, geo, GeodesicDistance(grid))
+    metric = StandPointMetric.from_spec(spec, geo, GeodesicDistance(grid))
     start = (spec.agent_start.x, spec.agent_start.y)
     for o in spec.objects:
         for pl in (o.current, o.goal):
