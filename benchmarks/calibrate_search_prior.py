@@ -1,13 +1,16 @@
-"""Fit the temperature that turns UODM's scores into a probability over receptacles.
+"""Fit the prior that turns UODM's scores into a probability over receptacles.
 
 For every unseen object of generated episodes the pool is what the runner's belief covers:
-every receptacle of the episode (the object's own goal receptacle included, down-weighted by
-``--goal-weight``; an object inside a closed receptacle: articulated ones only, since open tops
-are seen on the way). The prior is ``softmax(score / T)`` over the pool; ``T`` is chosen by
-maximum likelihood of the receptacle that really holds the object (a grid search, then the
-log-likelihood per object, the top-1 hit rate and the expected calibration: mean predicted
-probability of the top choice vs its hit rate). Also printed: how often an unseen object rests on
-its own goal receptacle (the fitted ``goal_receptacle_weight``).
+every receptacle of the episode. The prior is ``softmax(score / T)`` over the pool, the
+object's own goal receptacle weighted by ``goal_receptacle_weight`` and the articulated ones
+(doors, drawers) by ``articulated_weight``. The three are chosen by maximum likelihood of the
+receptacle that really holds the object (a grid search over ``T`` and the articulated weight;
+the goal weight from the share of objects on their own goal receptacle), then the
+log-likelihood per object, the top-1 hit rate and the mean predicted probability of the top
+choice are printed.
+
+The splits default to equal P.O. and F.O. ones, as in Table 1: the agent cannot tell an object
+out of view from one behind a door, so one prior serves both.
 
     .venv/bin/python benchmarks/calibrate_search_prior.py --seeds 300 301 302 --episodes 10
 
@@ -27,25 +30,27 @@ from mopor_maniskill.core.belief import BeliefConfig, prior_from_scores
 
 
 def cases(spec, model: UODM):
-    """(scores by receptacle id over the pool, the true receptacle, the goal receptacle)."""
+    """(scores by receptacle id over the pool, the true receptacle, the goal receptacle, the
+    articulated receptacles)."""
     room_type = {r.id: r.type for r in spec.layout.rooms}
+    articulated = frozenset(r.id for r in spec.receptacles if r.articulated)
+    cands = [ReceptacleCandidate(room_type[r.room], r.category, r.id) for r in spec.receptacles]
     out = []
     for o in spec.objects:
         if o.observability == "visible":
             continue
-        pool = [r for r in spec.receptacles if o.observability != "fo" or r.articulated]
-        cands = [ReceptacleCandidate(room_type[r.room], r.category, r.id) for r in pool]
-        out.append((dict(model.rank_receptacles(o.category, cands)), o.current.receptacle_id, o.goal.receptacle_id))
+        out.append((dict(model.rank_receptacles(o.category, cands)), o.current.receptacle_id, o.goal.receptacle_id,
+                    articulated))
     return out
 
 
-def log_lik(data, t: float, goal_w: float) -> tuple[float, float, float]:
+def log_lik(data, t: float, goal_w: float, art_w: float = 1.0) -> tuple[float, float, float]:
     """(mean log-probability of the truth, top-1 hit rate, mean top probability) under the
     runner's own prior (:func:`~mopor_maniskill.core.belief.prior_from_scores`)."""
-    config = BeliefConfig(temperature=t, goal_receptacle_weight=goal_w)
+    config = BeliefConfig(temperature=t, goal_receptacle_weight=goal_w, articulated_weight=art_w)
     ll, hit, top = [], [], []
-    for scores, truth, goal in data:
-        p = prior_from_scores(scores, list(scores), goal, config)
+    for scores, truth, goal, articulated in data:
+        p = prior_from_scores(scores, list(scores), goal, config, articulated)
         ll.append(np.log(max(p[truth], 1e-12)))
         best = max(p, key=p.get)
         hit.append(float(best == truth))
@@ -55,7 +60,7 @@ def log_lik(data, t: float, goal_w: float) -> tuple[float, float, float]:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--splits", nargs="+", default=["multi-10-po", "multi-10-fo", "multi-20-po"])
+    ap.add_argument("--splits", nargs="+", default=["multi-10-po", "multi-10-fo", "multi-20-po", "multi-20-fo"])
     ap.add_argument("--seeds", nargs="+", type=int, default=[300, 301, 302])
     ap.add_argument("--episodes", type=int, default=10)
     a = ap.parse_args(argv)
@@ -65,20 +70,25 @@ def main(argv=None) -> None:
         for seed in a.seeds:
             for i in range(a.episodes):
                 data.extend(cases(generate_episode(split, seed, i), model))
-    on_goal = np.mean([truth == goal for _, truth, goal in data])
-    n_pool = np.mean([len(s) for s, _, _ in data])
+    on_goal = np.mean([truth == goal for _, truth, goal, _ in data])
+    n_pool = np.mean([len(s) for s, _, _, _ in data])
     goal_w = max(on_goal * (n_pool - 1) / max(1 - on_goal, 1e-6), 1e-3)  # uniform-share equivalent
-    print(f"{len(data)} unseen objects, pool {n_pool:.1f} receptacles, on own goal receptacle {on_goal:.3f} "
-          f"-> goal_receptacle_weight ~ {goal_w:.3f} (relative to a uniform share)")
-    best = None
-    for t in np.geomspace(0.005, 2.0, 60):
-        ll, hit, top = log_lik(data, float(t), goal_w)
-        if best is None or ll > best[1]:
-            best = (float(t), ll, hit, top)
-    t, ll, hit, top = best
-    u = float(np.mean([-np.log(len(s)) for s, _, _ in data]))
-    print(f"best temperature {t:.4f}: mean log-lik {ll:.3f} (uniform {u:.3f}), top-1 {hit:.3f}, "
-          f"mean top probability {top:.3f}")
+    in_art = np.mean([truth in art for _, truth, _, art in data])
+    n_art = np.mean([len(art) for _, _, _, art in data])
+    print(f"{len(data)} unseen objects, pool {n_pool:.1f} receptacles ({n_art:.1f} articulated), "
+          f"on own goal receptacle {on_goal:.3f} -> goal_receptacle_weight ~ {goal_w:.3f}; "
+          f"in an articulated one {in_art:.3f} (uniform share {n_art / n_pool:.3f})")
+    u = float(np.mean([-np.log(len(s)) for s, _, _, _ in data]))
+    for label, art_grid in (("articulated_weight 1", [1.0]), ("fitted", np.geomspace(0.5, 20.0, 23))):
+        best = None
+        for w in art_grid:
+            for t in np.geomspace(0.005, 2.0, 40):
+                ll, hit, top = log_lik(data, float(t), goal_w, float(w))
+                if best is None or ll > best[2]:
+                    best = (float(w), float(t), ll, hit, top)
+        w, t, ll, hit, top = best
+        print(f"{label}: articulated_weight {w:.2f}, temperature {t:.4f}: mean log-lik {ll:.3f} "
+              f"(uniform {u:.3f}), top-1 {hit:.3f}, mean top probability {top:.3f}")
 
 
 if __name__ == "__main__":

@@ -3,9 +3,10 @@
 Each unseen object ``o`` has a distribution ``P_o(r)`` over the receptacles ``r`` of ``R``:
 
 - **prior** (:func:`prior_from_scores`): a receptacle scorer's scores (UODM's, or any other)
-  made a distribution, ``P_o(r) ∝ exp(score(r) / T) · w(r)``, with ``w = goal_receptacle_weight``
-  for the object's own goal receptacle (the shuffle usually moved it away from there, but not
-  always) and 1 elsewhere; ``T`` is fitted by maximum likelihood of the true receptacle on
+  made a distribution, ``P_o(r) ∝ exp(score(r) / T) · w(r)``, with ``w`` the product of
+  ``goal_receptacle_weight`` for the object's own goal receptacle (the shuffle usually moved it
+  away from there, but not always) and ``articulated_weight`` for a container with doors or
+  drawers (1 otherwise); ``T`` is fitted by maximum likelihood of the true receptacle on
   generated episodes (``benchmarks/calibrate_search_prior.py``, see :class:`BeliefConfig`);
 - **update** (:meth:`LocationBelief.observe`): Bayes' rule after a view, with the likelihood of
   *not* seeing ``o`` given ``o ∈ r`` (the miss probability of ``r``):
@@ -28,7 +29,7 @@ Pure numpy; the views' coverage is measured in :mod:`mopor_maniskill.skills.cove
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -44,15 +45,21 @@ class BeliefError(ValueError):
 class BeliefConfig:
     """How scores become a prior, views become evidence, and beliefs order the search."""
 
-    temperature: float = 1.0
-    """Softmax temperature on the scorer's scores. Fitted for the shipped UODM by maximum
-    likelihood of the true receptacle: ``benchmarks/calibrate_search_prior.py --seeds 300 301
-    --episodes 5`` (multi-10-po, multi-10-fo, multi-20-po; 160 unseen objects) gives 0.98 (mean
-    log-likelihood -2.60 vs -2.74 for uniform: UODM's scores carry little information here)."""
-    goal_receptacle_weight: float = 2.5
+    temperature: float = 1.47
+    """Softmax temperature on the scorer's scores. Fitted for the shipped UODM with the two weights
+    below by maximum likelihood of the true receptacle: ``benchmarks/calibrate_search_prior.py
+    --seeds 300 301 302 --episodes 10`` (multi-10-po, multi-10-fo, multi-20-po, multi-20-fo; 720
+    unseen objects, pools of 20.4 receptacles): mean log-likelihood -2.65 against -3.01 for a
+    uniform prior and -2.81 with the articulated weight at 1."""
+    goal_receptacle_weight: float = 4.5
     """Prior weight of an object's own goal receptacle relative to the others (before
-    normalising). Same calibration run: 13.8% of unseen objects rest, moved, on their own goal
-    receptacle (pool 16.9 receptacles), the share a weight of 2.5 gives it."""
+    normalising). Same calibration run: 18.9% of unseen objects rest, moved, on their own goal
+    receptacle, the share a weight of 4.5 gives it."""
+    articulated_weight: float = 3.16
+    """Prior weight of an articulated receptacle (a container with doors or drawers) relative to
+    an open-top one: what is out of sight is more often behind a door than an open top's share
+    says, and a passing view never rules an inside out. Same calibration run: 70% of unseen
+    objects are in one, where their share of the receptacles is 34%."""
     detect_prob: float = 0.9
     """Probability that an object whose spot was in view at enough pixels is detected."""
     min_object_pixels: float = 8.0
@@ -85,7 +92,8 @@ class BeliefConfig:
     """Index rule: how many of the nearest known objects are tried as the next destination."""
 
     def __post_init__(self):
-        for name in ("temperature", "goal_receptacle_weight", "sample_spacing_m", "min_object_pixels"):
+        for name in ("temperature", "goal_receptacle_weight", "articulated_weight", "sample_spacing_m",
+                     "min_object_pixels"):
             if not getattr(self, name) > 0:
                 raise BeliefError(f"BeliefConfig.{name} must be > 0, got {getattr(self, name)}")
         for name in ("detect_prob", "seen_empty_fraction"):
@@ -94,9 +102,10 @@ class BeliefConfig:
 
 
 def prior_from_scores(scores: Mapping[str, float], receptacle_ids: Sequence[str], goal_receptacle: str | None,
-                      config: BeliefConfig = BeliefConfig()) -> dict[str, float]:
+                      config: BeliefConfig = BeliefConfig(), articulated: Collection[str] = ()) -> dict[str, float]:
     """``softmax(score / T)`` over ``receptacle_ids``, the goal receptacle weighted by
-    ``goal_receptacle_weight`` (a receptacle without a score gets the lowest score given)."""
+    ``goal_receptacle_weight`` and the ``articulated`` ones by ``articulated_weight`` (a
+    receptacle without a score gets the lowest score given)."""
     ids = list(receptacle_ids)
     if not ids:
         return {}
@@ -106,6 +115,8 @@ def prior_from_scores(scores: Mapping[str, float], receptacle_ids: Sequence[str]
     for k, r in enumerate(ids):
         if r == goal_receptacle:
             p[k] *= config.goal_receptacle_weight
+        if r in articulated:
+            p[k] *= config.articulated_weight
     p /= p.sum()
     return {r: float(v) for r, v in zip(ids, p)}
 
@@ -138,8 +149,9 @@ class LocationBelief:
 
     @classmethod
     def from_scores(cls, object_id: str, scores: Mapping[str, float], receptacle_ids: Sequence[str],
-                    goal_receptacle: str | None, config: BeliefConfig = BeliefConfig()) -> LocationBelief:
-        return cls(object_id, prior_from_scores(scores, receptacle_ids, goal_receptacle, config))
+                    goal_receptacle: str | None, config: BeliefConfig = BeliefConfig(),
+                    articulated: Collection[str] = ()) -> LocationBelief:
+        return cls(object_id, prior_from_scores(scores, receptacle_ids, goal_receptacle, config, articulated))
 
     def probability(self, receptacle_id: str) -> float:
         return float(self.probabilities.get(receptacle_id, 0.0))

@@ -184,7 +184,8 @@ class ReceptacleSearch(ABC):
         """The belief of an object before any view of the current state: the scorer's prior."""
         return LocationBelief.from_scores(oid, self.scores.get(episode.wm.object(oid).label, {}),
                                           [r.receptacle_id for r in episode.receptacles],
-                                          episode.agent.goal_receptacle(oid), self.belief_config)
+                                          episode.agent.goal_receptacle(oid), self.belief_config,
+                                          {r.receptacle_id for r in episode.receptacles if r.articulated})
 
     # -------------------------------------------------------------- belief (Algorithm 1, line 25)
     def covered(self, episode, oid: str, rid: str) -> float:

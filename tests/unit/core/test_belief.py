@@ -30,6 +30,19 @@ def test_prior_is_a_softmax_of_the_scores_with_the_goal_receptacle_weighted():
     assert p["bedroom/bed"] / p["living/sofa"] == pytest.approx(2.0)
 
 
+def test_an_articulated_receptacle_is_weighted_and_a_passing_view_of_open_tops_moves_the_mass_behind_doors():
+    cfg = BeliefConfig(temperature=1.0, goal_receptacle_weight=1.0, articulated_weight=3.0)
+    recs = ("kitchen/fridge", "kitchen/counter", "living/sofa", "bedroom/bed")
+    p = prior_from_scores({r: 0.0 for r in recs}, recs, None, cfg, articulated={"kitchen/fridge"})
+    assert p["kitchen/fridge"] / p["living/sofa"] == pytest.approx(3.0)
+    assert p["kitchen/fridge"] == pytest.approx(0.5)
+    # every open top seen in full, nothing found: the fridge holds nearly all of it
+    b = LocationBelief("milk_0", p).observe({r: miss_probability(1.0, cfg) for r in recs[1:]})
+    assert b.probability("kitchen/fridge") > 0.9
+    with pytest.raises(BeliefError, match="articulated_weight"):
+        BeliefConfig(articulated_weight=0.0)
+
+
 def test_a_miss_lowers_that_receptacle_and_renormalises():
     b = LocationBelief("cup_0", {"kitchen/counter": 0.5, "living/sofa": 0.3, "bedroom/bed": 0.2})
     after = b.observe({"kitchen/counter": miss_probability(0.5)})
