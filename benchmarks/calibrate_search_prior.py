@@ -31,7 +31,7 @@ from mopor_maniskill.core.belief import BeliefConfig, prior_from_scores
 
 def cases(spec, model: UODM):
     """(scores by receptacle id over the pool, the true receptacle, the goal receptacle, the
-    articulated receptacles)."""
+    articulated receptacles, the receptacles holding another object's goal)."""
     room_type = {r.id: r.type for r in spec.layout.rooms}
     articulated = frozenset(r.id for r in spec.receptacles if r.articulated)
     cands = [ReceptacleCandidate(room_type[r.room], r.category, r.id) for r in spec.receptacles]
@@ -39,18 +39,20 @@ def cases(spec, model: UODM):
     for o in spec.objects:
         if o.observability == "visible":
             continue
+        hosts = frozenset(p.goal.receptacle_id for p in spec.objects if p.id != o.id)
         out.append((dict(model.rank_receptacles(o.category, cands)), o.current.receptacle_id, o.goal.receptacle_id,
-                    articulated))
+                    articulated, hosts))
     return out
 
 
-def log_lik(data, t: float, goal_w: float, art_w: float = 1.0) -> tuple[float, float, float]:
+def log_lik(data, t: float, goal_w: float, art_w: float = 1.0, host_w: float = 1.0) -> tuple[float, float, float]:
     """(mean log-probability of the truth, top-1 hit rate, mean top probability) under the
     runner's own prior (:func:`~mopor_maniskill.core.belief.prior_from_scores`)."""
-    config = BeliefConfig(temperature=t, goal_receptacle_weight=goal_w, articulated_weight=art_w)
+    config = BeliefConfig(temperature=t, goal_receptacle_weight=goal_w, articulated_weight=art_w,
+                          goal_host_weight=host_w)
     ll, hit, top = [], [], []
-    for scores, truth, goal, articulated in data:
-        p = prior_from_scores(scores, list(scores), goal, config, articulated)
+    for scores, truth, goal, articulated, hosts in data:
+        p = prior_from_scores(scores, list(scores), goal, config, articulated, hosts)
         ll.append(np.log(max(p[truth], 1e-12)))
         best = max(p, key=p.get)
         hit.append(float(best == truth))
@@ -70,25 +72,32 @@ def main(argv=None) -> None:
         for seed in a.seeds:
             for i in range(a.episodes):
                 data.extend(cases(generate_episode(split, seed, i), model))
-    on_goal = np.mean([truth == goal for _, truth, goal, _ in data])
-    n_pool = np.mean([len(s) for s, _, _, _ in data])
+    on_goal = np.mean([c[1] == c[2] for c in data])
+    n_pool = np.mean([len(c[0]) for c in data])
     goal_w = max(on_goal * (n_pool - 1) / max(1 - on_goal, 1e-6), 1e-3)  # uniform-share equivalent
-    in_art = np.mean([truth in art for _, truth, _, art in data])
-    n_art = np.mean([len(art) for _, _, _, art in data])
-    print(f"{len(data)} unseen objects, pool {n_pool:.1f} receptacles ({n_art:.1f} articulated), "
-          f"on own goal receptacle {on_goal:.3f} -> goal_receptacle_weight ~ {goal_w:.3f}; "
-          f"in an articulated one {in_art:.3f} (uniform share {n_art / n_pool:.3f})")
-    u = float(np.mean([-np.log(len(s)) for s, _, _, _ in data]))
-    for label, art_grid in (("articulated_weight 1", [1.0]), ("fitted", np.geomspace(0.5, 20.0, 23))):
+    in_art = np.mean([c[1] in c[3] for c in data])
+    n_art = np.mean([len(c[3]) for c in data])
+    in_host = np.mean([c[1] in c[4] and c[1] != c[2] for c in data])
+    n_host = np.mean([len(c[4] - {c[2]}) for c in data])
+    print(f"{len(data)} unseen objects, pool {n_pool:.1f} receptacles ({n_art:.1f} articulated, {n_host:.1f} holding "
+          f"another object's goal), on own goal receptacle {on_goal:.3f} -> goal_receptacle_weight ~ {goal_w:.3f}; "
+          f"in an articulated one {in_art:.3f} (uniform share {n_art / n_pool:.3f}); on another's goal receptacle "
+          f"{in_host:.3f} (uniform share {n_host / n_pool:.3f})")
+    u = float(np.mean([-np.log(len(c[0])) for c in data]))
+    weights = np.geomspace(0.5, 20.0, 12)
+    fits = (("articulated and goal-host weights 1", [1.0], [1.0]), ("articulated weight only", weights, [1.0]),
+            ("both fitted", weights, weights))
+    for label, art_grid, host_grid in fits:
         best = None
         for w in art_grid:
-            for t in np.geomspace(0.005, 2.0, 40):
-                ll, hit, top = log_lik(data, float(t), goal_w, float(w))
-                if best is None or ll > best[2]:
-                    best = (float(w), float(t), ll, hit, top)
-        w, t, ll, hit, top = best
-        print(f"{label}: articulated_weight {w:.2f}, temperature {t:.4f}: mean log-lik {ll:.3f} "
-              f"(uniform {u:.3f}), top-1 {hit:.3f}, mean top probability {top:.3f}")
+            for h in host_grid:
+                for t in np.geomspace(0.05, 4.0, 20):
+                    ll, hit, top = log_lik(data, float(t), goal_w, float(w), float(h))
+                    if best is None or ll > best[3]:
+                        best = (float(w), float(h), float(t), ll, hit, top)
+        w, h, t, ll, hit, top = best
+        print(f"{label}: articulated_weight {w:.2f}, goal_host_weight {h:.2f}, temperature {t:.4f}: mean log-lik "
+              f"{ll:.3f} (uniform {u:.3f}), top-1 {hit:.3f}, mean top probability {top:.3f}")
 
 
 if __name__ == "__main__":

@@ -5,8 +5,9 @@ Each unseen object ``o`` has a distribution ``P_o(r)`` over the receptacles ``r`
 - **prior** (:func:`prior_from_scores`): a receptacle scorer's scores (UODM's, or any other)
   made a distribution, ``P_o(r) ∝ exp(score(r) / T) · w(r)``, with ``w`` the product of
   ``goal_receptacle_weight`` for the object's own goal receptacle (the shuffle usually moved it
-  away from there, but not always) and ``articulated_weight`` for a container with doors or
-  drawers (1 otherwise); ``T`` is fitted by maximum likelihood of the true receptacle on
+  away from there, but not always), ``articulated_weight`` for a container with doors or
+  drawers and ``goal_host_weight`` for a receptacle that holds another object's goal (1
+  otherwise); ``T`` is fitted by maximum likelihood of the true receptacle on
   generated episodes (``benchmarks/calibrate_search_prior.py``, see :class:`BeliefConfig`);
 - **update** (:meth:`LocationBelief.observe`): Bayes' rule after a view, with the likelihood of
   *not* seeing ``o`` given ``o ∈ r`` (the miss probability of ``r``):
@@ -46,11 +47,11 @@ class BeliefConfig:
     """How scores become a prior, views become evidence, and beliefs order the search."""
 
     temperature: float = 1.47
-    """Softmax temperature on the scorer's scores. Fitted for the shipped UODM with the two weights
-    below by maximum likelihood of the true receptacle: ``benchmarks/calibrate_search_prior.py
-    --seeds 300 301 302 --episodes 10`` (multi-10-po, multi-10-fo, multi-20-po, multi-20-fo; 720
-    unseen objects, pools of 20.4 receptacles): mean log-likelihood -2.65 against -3.01 for a
-    uniform prior and -2.81 with the articulated weight at 1."""
+    """Softmax temperature on the scorer's scores. Fitted for the shipped UODM with the
+    articulated weight below by maximum likelihood of the true receptacle:
+    ``benchmarks/calibrate_search_prior.py --seeds 300 301 302 --episodes 10`` (multi-10-po,
+    multi-10-fo, multi-20-po, multi-20-fo; 720 unseen objects, pools of 20.4 receptacles): mean
+    log-likelihood -2.65 against -3.01 for a uniform prior and -2.81 with the weight at 1."""
     goal_receptacle_weight: float = 4.5
     """Prior weight of an object's own goal receptacle relative to the others (before
     normalising). Same calibration run: 18.9% of unseen objects rest, moved, on their own goal
@@ -60,6 +61,14 @@ class BeliefConfig:
     an open-top one: what is out of sight is more often behind a door than an open top's share
     says, and a passing view never rules an inside out. Same calibration run: 70% of unseen
     objects are in one, where their share of the receptacles is 34%."""
+    goal_host_weight: float = 1.0
+    """Prior weight of a receptacle that holds another object's goal (known from the goal state):
+    a swap member or a blocker rests on someone else's goal. Off by default: fitted (5.23, with
+    the articulated weight 2.67 and ``T`` 1.26, same calibration run: 72% of unseen objects are
+    on one, 36% of the receptacles) it raises the mean log-likelihood to -2.34, but on the
+    development seed 4545 (10 episodes each) it changed TTL / oracle by -0.015 on multi-10-po and
+    -0.004 on multi-10-fo while P.O. searches rose from 19 to 28: the base passes those
+    receptacles on its carries anyway."""
     detect_prob: float = 0.9
     """Probability that an object whose spot was in view at enough pixels is detected."""
     min_object_pixels: float = 8.0
@@ -92,8 +101,8 @@ class BeliefConfig:
     """Index rule: how many of the nearest known objects are tried as the next destination."""
 
     def __post_init__(self):
-        for name in ("temperature", "goal_receptacle_weight", "articulated_weight", "sample_spacing_m",
-                     "min_object_pixels"):
+        for name in ("temperature", "goal_receptacle_weight", "articulated_weight", "goal_host_weight",
+                     "sample_spacing_m", "min_object_pixels"):
             if not getattr(self, name) > 0:
                 raise BeliefError(f"BeliefConfig.{name} must be > 0, got {getattr(self, name)}")
         for name in ("detect_prob", "seen_empty_fraction"):
@@ -102,10 +111,12 @@ class BeliefConfig:
 
 
 def prior_from_scores(scores: Mapping[str, float], receptacle_ids: Sequence[str], goal_receptacle: str | None,
-                      config: BeliefConfig = BeliefConfig(), articulated: Collection[str] = ()) -> dict[str, float]:
+                      config: BeliefConfig = BeliefConfig(), articulated: Collection[str] = (),
+                      goal_hosts: Collection[str] = ()) -> dict[str, float]:
     """``softmax(score / T)`` over ``receptacle_ids``, the goal receptacle weighted by
-    ``goal_receptacle_weight`` and the ``articulated`` ones by ``articulated_weight`` (a
-    receptacle without a score gets the lowest score given)."""
+    ``goal_receptacle_weight``, the ``articulated`` ones by ``articulated_weight`` and the
+    ``goal_hosts`` (holding another object's goal) by ``goal_host_weight`` (a receptacle without
+    a score gets the lowest score given)."""
     ids = list(receptacle_ids)
     if not ids:
         return {}
@@ -117,6 +128,8 @@ def prior_from_scores(scores: Mapping[str, float], receptacle_ids: Sequence[str]
             p[k] *= config.goal_receptacle_weight
         if r in articulated:
             p[k] *= config.articulated_weight
+        if r in goal_hosts and r != goal_receptacle:
+            p[k] *= config.goal_host_weight
     p /= p.sum()
     return {r: float(v) for r, v in zip(ids, p)}
 
@@ -150,8 +163,9 @@ class LocationBelief:
     @classmethod
     def from_scores(cls, object_id: str, scores: Mapping[str, float], receptacle_ids: Sequence[str],
                     goal_receptacle: str | None, config: BeliefConfig = BeliefConfig(),
-                    articulated: Collection[str] = ()) -> LocationBelief:
-        return cls(object_id, prior_from_scores(scores, receptacle_ids, goal_receptacle, config, articulated))
+                    articulated: Collection[str] = (), goal_hosts: Collection[str] = ()) -> LocationBelief:
+        return cls(object_id, prior_from_scores(scores, receptacle_ids, goal_receptacle, config, articulated,
+                                                goal_hosts))
 
     def probability(self, receptacle_id: str) -> float:
         return float(self.probabilities.get(receptacle_id, 0.0))

@@ -33,8 +33,9 @@ class Method:
     ``perception``: 'rgbd' (geometry from depth, labels from the simulator's segmentation),
     'learned' (labels and instances from the learned segmenter on RGB-D, geometry from depth)
     or 'gt' (simulator poses). ``search``: a
-    search strategy of :mod:`.searchers` ('uodm': ranked by UODM, 'random': uniformly random
-    receptacle order, 'coverage': explore before rearranging, never opening a receptacle,
+    search strategy of :mod:`.searchers` ('uodm-belief': UODM's scores as a belief per unseen
+    object, searched by the index rule; 'random-a1': uniformly random receptacle order;
+    'coverage': explore before rearranging, never opening a receptacle,
     'oracle': every object's current position is known from the start) or ``module:Class``.
     ``planner``: a :func:`mopor_maniskill.policies.planner.registry.make_planner` name, 'oracle'
     (the optimal full-knowledge order) or ``module:Class`` (a planner with ``reset(seed)`` and
@@ -96,19 +97,17 @@ def method_names() -> list[str]:
     return list(_REGISTRY)
 
 
-register(Method("ours", "rgbd", "uodm", "dsg-cql",
-                "the paper's planner: rgbd perception, UODM search, CEM buffers, DSG-CQL"))
-register(Method("ours-gt", "gt", "uodm", "dsg-cql", "ours with ground-truth perception"))
-register(Method("ours-learned", "learned", "uodm", "dsg-cql",
+register(Method("ours", "rgbd", "uodm-belief", "dsg-cql",
+                "the paper's planner: rgbd perception, UODM's belief per unseen object searched by the index rule, "
+                "CEM buffers, DSG-CQL"))
+register(Method("ours-gt", "gt", "uodm-belief", "dsg-cql", "ours with ground-truth perception"))
+register(Method("ours-learned", "learned", "uodm-belief", "dsg-cql",
                 "ours with labels and instances from the learned segmenter (no simulator segmentation)"))
-register(Method("ours-rs", "rgbd", "random", "dsg-cql", "ours with uniformly random receptacle search"))
+register(Method("ours-rs", "rgbd", "random-a1", "dsg-cql", "ours with uniformly random receptacle search"))
 register(Method("ours-ge", "rgbd", "coverage", "dsg-cql",
                 "ours with coverage exploration instead of UODM; never opens a receptacle"))
-register(Method("ours-prior", "rgbd", "prior", "dsg-cql",
+register(Method("ours-prior", "rgbd", "prior-belief", "dsg-cql",
                 "ours with UODM replaced by the object-blind receptacle prior (Housekeep train means)"))
-register(Method("ours-hp", "rgbd", "uodm", "hp", "ours with the greedy planner (agent->object + object->goal)"))
-register(Method("ours-belief", "rgbd", "uodm-belief", "dsg-cql",
-                "ours with Algorithm 1 lines 18-19 and 24, a belief per unseen object and the index rule"))
-register(Method("ours-rs-a1", "rgbd", "random-a1", "dsg-cql", "ours-rs with Algorithm 1 lines 18-19 and 24"))
+register(Method("ours-hp", "rgbd", "uodm-belief", "hp", "ours with the greedy planner (agent->object + object->goal)"))
 register(Method("oracle", "gt", "oracle", "oracle",
                 "full knowledge of every object; the optimal order, executed by the same skills"))

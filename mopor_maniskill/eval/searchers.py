@@ -5,16 +5,17 @@ may take over the step while it explores (the coverage baseline), and executes a
 (lines 17-24). The runner never tests a method's name: a method names its strategy, and
 :func:`make_searcher` builds it from the registry. Registered here:
 
-- ``uodm``: UODM's top-ranked receptacle first, wherever it is (the paper's method: ``ours``,
-  ``ours-gt``, ``ours-hp``); ``prior``: the same with the object-blind receptacle prior's scores
-  (``ours-prior``); ``random``: one uniformly random receptacle order per object (``ours-rs``).
-  A search runs its looks to the end and the receptacle searched leaves every candidate list,
-  as ``results/table1-seed53`` ran them;
-- the search issue's, with Algorithm 1's lines 18-19 and 24 and a belief per unseen object
-  (prior from the scorer, Bayes after every view): ``uodm-belief`` (``ours-belief``: the index
-  rule, the receptacle with the most expected unseen objects per metre of travel),
-  ``prior-belief``, ``uodm-index-node``, ``uodm-rank`` (UODM's top rank first) and
-  ``random-a1`` (``ours-rs-a1``);
+- with Algorithm 1 in full (lines 18-19: a search ends at the first view that shows the object;
+  24: a receptacle seen empty leaves that object's candidates) and a belief per unseen object
+  (prior from the scorer, Bayes after every view): ``uodm-belief`` (``ours``, ``ours-gt``,
+  ``ours-hp``, ``ours-learned``: the index rule, the receptacle with the most expected unseen
+  objects per metre of travel), ``prior-belief`` (``ours-prior``: the same with the object-blind
+  receptacle prior's scores), ``random-a1`` (``ours-rs``: one uniformly random receptacle order
+  per object), ``uodm-index-node`` and ``uodm-rank`` (UODM's top rank first);
+- the paper's searches as ``results/table1-seed53`` ran them, for comparison (methods
+  :data:`OURS_V0`, :data:`OURS_RS_V0`): ``uodm`` (UODM's top-ranked receptacle first, wherever
+  it is), ``prior`` and ``random``; a search runs its looks to the end and the receptacle
+  searched leaves every candidate list;
 - ``coverage``: before any rearranging, a greedy tour of viewpoints (room centres, then a point
   in front of every receptacle), looking around at each, never opening anything (Ours-GE);
 - ``oracle``: full knowledge: every object's current pose and every goal is known from the
@@ -163,6 +164,9 @@ class ReceptacleSearch(ABC):
     full_knowledge = False
     goal_last = True
     """Offer an object's own goal receptacle last (the shuffle moved it away from there)."""
+    stop_when_seen_empty = True
+    """With ``algorithm1``: a look also ends once the receptacle is seen empty for the object
+    (the rest of its looks, the side looks behind doors among them, could show nothing more)."""
 
     def __init__(self, scorer: ReceptacleScorer = no_scores, algorithm1: bool = True,
                  belief: BeliefConfig | None = None):
@@ -185,7 +189,14 @@ class ReceptacleSearch(ABC):
         return LocationBelief.from_scores(oid, self.scores.get(episode.wm.object(oid).label, {}),
                                           [r.receptacle_id for r in episode.receptacles],
                                           episode.agent.goal_receptacle(oid), self.belief_config,
-                                          {r.receptacle_id for r in episode.receptacles if r.articulated})
+                                          {r.receptacle_id for r in episode.receptacles if r.articulated},
+                                          self.goal_hosts(episode, oid))
+
+    @staticmethod
+    def goal_hosts(episode, oid: str) -> set[str]:
+        """The receptacles holding another object's goal, as the agent saw the goal state."""
+        hosts = {episode.agent.goal_receptacle(o.object_id) for o in episode.wm.objects if o.object_id != oid}
+        return {h for h in hosts if h is not None}
 
     # -------------------------------------------------------------- belief (Algorithm 1, line 25)
     def covered(self, episode, oid: str, rid: str) -> float:
@@ -265,8 +276,9 @@ class ReceptacleSearch(ABC):
         if self.algorithm1:
             memory = episode.current_perceiver.memory
 
-            def stop() -> bool:
-                return action.object_id in memory.seen("object")
+            def stop() -> bool:  # line 18-19: the object is seen; line 24: or it cannot be there
+                return action.object_id in memory.seen("object") or (
+                    self.stop_when_seen_empty and self.seen_empty(episode, action.object_id, rid))
 
         results, reached = search_receptacle(episode.ctx, rid, sought, found, stop=stop)
         return SearchLook(results, rid, rid, reached)
@@ -275,7 +287,7 @@ class ReceptacleSearch(ABC):
 class UODMSearch(ReceptacleSearch):
     """Receptacles for an unseen object by its belief (prior from ``scorer``, UODM's by default).
 
-    ``order="index"`` (``uodm-belief``, ``ours-belief``): the index rule, expected unseen objects shown per metre
+    ``order="index"`` (``uodm-belief``, ``ours``): the index rule, expected unseen objects shown per metre
     (:func:`~mopor_maniskill.core.belief.search_index`): the object's posterior probability of
     each receptacle plus the other unseen objects' (one look serves them all), over the travel
     to it (geodesic from the agent, or the detour on the way to one of the nearest known objects
@@ -517,17 +529,16 @@ class PriorSearch(UODMSearch):
 
 # ---------------------------------------------------------------------------- registry
 _SEARCHERS: dict[str, Callable[[], SearchStrategy]] = {
-    # the paper's searches, as Table 1 runs them (results/table1-seed53)
-    "uodm": partial(UODMSearch, order="rank", algorithm1=False),
-    "random": partial(RandomSearch, algorithm1=False),
-    # the search issue's: Algorithm 1 lines 18-19 and 24, a belief per unseen object, the index
-    # rule; selectable until they beat the paper's on a Table-1 run (docs/design.md)
+    # Algorithm 1 in full, a belief per unseen object (the methods of Table 1)
     "uodm-belief": UODMSearch,
     "uodm-index-node": partial(UODMSearch, node="index"),
     "uodm-rank": partial(UODMSearch, order="rank"),
     "random-a1": RandomSearch,
-    "prior": partial(PriorSearch, order="rank", algorithm1=False),  # as uodm
     "prior-belief": PriorSearch,  # as uodm-belief
+    # the searches as results/table1-seed53 ran them: looks to the end, no belief
+    "uodm": partial(UODMSearch, order="rank", algorithm1=False),
+    "random": partial(RandomSearch, algorithm1=False),
+    "prior": partial(PriorSearch, order="rank", algorithm1=False),  # as uodm
     "coverage": CoverageSearch,
     "oracle": FullKnowledge,
 }
@@ -556,7 +567,11 @@ def make_searcher(name: str) -> SearchStrategy:
 # ---------------------------------------------------------------------------- comparison methods
 # not registered (Table 1 lists the paper's methods); name them as module:ATTRIBUTE to mopor eval
 OURS_INDEX_NODE = Method("ours-index-node", "rgbd", "uodm-index-node", "dsg-cql",
-                         "ours-belief with the unseen objects' planner nodes at the index rule's receptacle")
+                         "ours with the unseen objects' planner nodes at the index rule's receptacle")
 OURS_RANK = Method("ours-rank", "rgbd", "uodm-rank", "dsg-cql",
                    "ours with UODM's top rank first (no index rule), Algorithm 1 lines 18-19 and 24")
 
+OURS_V0 = Method("ours-v0", "rgbd", "uodm", "dsg-cql",
+                 "ours as results/table1-seed53 ran it: UODM's top rank first, looks to the end, no belief")
+OURS_RS_V0 = Method("ours-rs-v0", "rgbd", "random", "dsg-cql",
+                    "ours-rs as results/table1-seed53 ran it: a random order, looks to the end, no belief")

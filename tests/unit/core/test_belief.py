@@ -43,6 +43,13 @@ def test_an_articulated_receptacle_is_weighted_and_a_passing_view_of_open_tops_m
         BeliefConfig(articulated_weight=0.0)
 
 
+def test_a_receptacle_holding_another_objects_goal_is_weighted_but_the_own_goal_only_by_its_own_weight():
+    cfg = BeliefConfig(temperature=1.0, goal_receptacle_weight=2.0, articulated_weight=1.0, goal_host_weight=5.0)
+    p = prior_from_scores({r: 0.0 for r in RECS}, RECS, "bedroom/bed", cfg, goal_hosts={"living/sofa", "bedroom/bed"})
+    assert p["living/sofa"] / p["kitchen/counter"] == pytest.approx(5.0)
+    assert p["bedroom/bed"] / p["kitchen/counter"] == pytest.approx(2.0)  # the own goal, even if another's too
+
+
 def test_a_miss_lowers_that_receptacle_and_renormalises():
     b = LocationBelief("cup_0", {"kitchen/counter": 0.5, "living/sofa": 0.3, "bedroom/bed": 0.2})
     after = b.observe({"kitchen/counter": miss_probability(0.5)})
