@@ -39,7 +39,7 @@ from .scene import (
     support_of,
 )
 
-__all__ = ["PLACE_STAND_M", "CarryFailed", "SkillRun", "carry", "find_buffer", "navigate_to_place", "open_for", "stash"]
+__all__ = ["PLACE_STAND_M", "CarryFailed", "SkillRun", "approach_pick", "carry", "find_buffer", "navigate_to_place", "open_for", "stash"]
 
 
 class CarryFailed(Exception):
@@ -122,6 +122,16 @@ def open_for(run: SkillRun, rid: str, sid: str, sought) -> tuple[str, ...]:
     return joints
 
 
+def approach_pick(ctx: SkillContext, oid: str, src: tuple[str, str] | None, sought) -> SkillResult:
+    """Drive to where ``oid`` can be picked. Behind open doors the stand is chosen and the drive
+    planned round the doors' swing, as for a place (:func:`navigate_to_place`): a base driven
+    into an open door pushes it shut, and the pick behind it then fails (a fridge door shut
+    three times in a row on the approach to an orange on a lower shelf, for every method)."""
+    if src is not None and enclosure_joints(ctx.spec, *src) and doors_drawn_in(ctx, src[0]) is not None:
+        return navigate_to_place(ctx, src, np.asarray(ctx.env.unwrapped.object_positions()[oid], dtype=float))
+    return navigate(ctx, oid, sought=sought)
+
+
 def carry(run: SkillRun, oid: str, dst: tuple[str, str], target_fn, yaw: float) -> str:
     """Carry ``oid`` to ``dst``, opening what must be opened and closing it again.
 
@@ -134,13 +144,13 @@ def carry(run: SkillRun, oid: str, dst: tuple[str, str], target_fn, yaw: float) 
     sought = (oid,)
     src = support_of(ctx.env, oid)
     opened = open_for(run, *src, sought) if src is not None else ()
-    run.do(navigate(ctx, oid, sought=sought))
+    run.do(approach_pick(ctx, oid, src, sought))
     if src is not None and not is_enclosure_open(ctx.env, *src):
         # the approach nudged the door (opened now or found open): open it again from a stand
         # clear of its swing (opening it from where the base stands now would stall it against
         # the base), then come back
         opened = open_for(run, *src, sought) or opened
-        run.do(navigate(ctx, oid, sought=sought))
+        run.do(approach_pick(ctx, oid, src, sought))
     run.do(pick(ctx, oid))
     if opened:
         # back off so the closing door or drawer clears the carried object
