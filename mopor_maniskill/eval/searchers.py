@@ -276,7 +276,7 @@ class ReceptacleSearch(ABC):
         if self.algorithm1:
             memory = episode.current_perceiver.memory
 
-            def stop() -> bool:  # line 18-19: the object is seen; line 24: or it cannot be there
+            def stop() -> bool:  # lines 18-19: the object is seen; line 24: or it cannot be there
                 return action.object_id in memory.seen("object") or (
                     self.stop_when_seen_empty and self.seen_empty(episode, action.object_id, rid))
 
@@ -570,7 +570,6 @@ OURS_INDEX_NODE = Method("ours-index-node", "rgbd", "uodm-index-node", "dsg-cql"
                          "ours with the unseen objects' planner nodes at the index rule's receptacle")
 OURS_RANK = Method("ours-rank", "rgbd", "uodm-rank", "dsg-cql",
                    "ours with UODM's top rank first (no index rule), Algorithm 1 lines 18-19 and 24")
-
 OURS_V0 = Method("ours-v0", "rgbd", "uodm", "dsg-cql",
                  "ours as results/table1-seed53 ran it: UODM's top rank first, looks to the end, no belief")
 OURS_RS_V0 = Method("ours-rs-v0", "rgbd", "random", "dsg-cql",
