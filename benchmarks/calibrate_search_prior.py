@@ -7,7 +7,8 @@ object's own goal receptacle weighted by ``goal_receptacle_weight`` and the arti
 receptacle that really holds the object (a grid search over ``T`` and the articulated weight;
 the goal weight from the share of objects on their own goal receptacle), then the
 log-likelihood per object, the top-1 hit rate and the mean predicted probability of the top
-choice are printed.
+choice are printed. A third fit adds ``goal_host_weight`` (receptacles holding another
+object's goal) on a coarser grid.
 
 The splits default to equal P.O. and F.O. ones, as in Table 1: the agent cannot tell an object
 out of view from one behind a door, so one prior serves both.
@@ -84,14 +85,16 @@ def main(argv=None) -> None:
           f"in an articulated one {in_art:.3f} (uniform share {n_art / n_pool:.3f}); on another's goal receptacle "
           f"{in_host:.3f} (uniform share {n_host / n_pool:.3f})")
     u = float(np.mean([-np.log(len(c[0])) for c in data]))
-    weights = np.geomspace(0.5, 20.0, 12)
-    fits = (("articulated and goal-host weights 1", [1.0], [1.0]), ("articulated weight only", weights, [1.0]),
-            ("both fitted", weights, weights))
-    for label, art_grid, host_grid in fits:
+    fine, coarse = np.geomspace(0.5, 20.0, 23), np.geomspace(0.5, 20.0, 12)
+    t_fine, t_coarse = np.geomspace(0.005, 2.0, 40), np.geomspace(0.05, 4.0, 20)
+    fits = (("articulated and goal-host weights 1", [1.0], [1.0], t_fine),
+            ("articulated weight only", fine, [1.0], t_fine),
+            ("both fitted (coarse grid)", coarse, coarse, t_coarse))
+    for label, art_grid, host_grid, t_grid in fits:
         best = None
         for w in art_grid:
             for h in host_grid:
-                for t in np.geomspace(0.05, 4.0, 20):
+                for t in t_grid:
                     ll, hit, top = log_lik(data, float(t), goal_w, float(w), float(h))
                     if best is None or ll > best[3]:
                         best = (float(w), float(h), float(t), ll, hit, top)

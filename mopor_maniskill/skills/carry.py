@@ -34,6 +34,7 @@ from .scene import (
     enclosure_joints,
     is_enclosure_open,
     object_box,
+    open_door_footprints,
     open_stand_distance,
     stand_candidates,
     support_of,
@@ -127,7 +128,8 @@ def approach_pick(ctx: SkillContext, oid: str, src: tuple[str, str] | None, soug
     planned round the doors' swing, as for a place (:func:`navigate_to_place`): a base driven
     into an open door pushes it shut, and the pick behind it then fails (a fridge door shut
     three times in a row on the approach to an orange on a lower shelf, for every method)."""
-    if src is not None and enclosure_joints(ctx.spec, *src) and doors_drawn_in(ctx, src[0]) is not None:
+    if src is not None and enclosure_joints(ctx.spec, *src) and open_door_footprints(
+            ctx.spec.receptacle(src[0]), ctx.env.unwrapped.receptacle_qpos(src[0])):
         return navigate_to_place(ctx, src, np.asarray(ctx.env.unwrapped.object_positions()[oid], dtype=float))
     return navigate(ctx, oid, sought=sought)
 

@@ -16,14 +16,15 @@ from mopor_maniskill.skills import carry
 
 
 def _ctx():
-    env = SimpleNamespace(unwrapped=SimpleNamespace(object_positions=lambda: {"orange_0": np.array([1.0, 2.0, 0.4])}))
-    return SimpleNamespace(env=env, spec=SimpleNamespace())
+    env = SimpleNamespace(unwrapped=SimpleNamespace(object_positions=lambda: {"orange_0": np.array([1.0, 2.0, 0.4])},
+                                                    receptacle_qpos=lambda rid: np.zeros(2)))
+    return SimpleNamespace(env=env, spec=SimpleNamespace(receptacle=lambda rid: SimpleNamespace(id=rid)))
 
 
 def _patch(monkeypatch, joints, doors_open):
     calls = []
     monkeypatch.setattr(carry, "enclosure_joints", lambda spec, rid, sid: joints)
-    monkeypatch.setattr(carry, "doors_drawn_in", lambda ctx, rid: object() if doors_open else None)
+    monkeypatch.setattr(carry, "open_door_footprints", lambda rec, qpos: ["door panel"] if doors_open else [])
     monkeypatch.setattr(carry, "navigate_to_place",
                         lambda ctx, dst, target: calls.append(("place-stand", dst, tuple(target))) or SkillResult("navigate", True))
     monkeypatch.setattr(carry, "navigate",
