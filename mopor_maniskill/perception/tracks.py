@@ -1,5 +1,5 @@
 """The learned mode's memory: detections without ids associated across views into tracks, and
-tracks grounded to the simulator's ids when read.
+tracks grounded to the simulator's ids as they are seen.
 
 Association (:meth:`LearnedMemory.add`): a detection joins the track of its kind whose majority
 label is the detection's label and whose box (the union of its detections' robust boxes: the
@@ -9,16 +9,18 @@ In one frame an object track takes at most one detection (two apples side by sid
 
 Grounding (the one step that maps perception to the simulator; see
 docs/design.md, "Learned perception"): the skills act on simulator ids (pick, place, the
-scorer), so when the memory is
-read each track's rough box (the union of its detections' robust boxes: cheap, and no outlier
-removal or clustering is spent on a false detection) is handed to a ``grounder`` (from the
-skills layer) that returns the id of the simulator object or receptacle at that place, by
-position only, or None (a false detection: the track is left out and counted in
-:attr:`LearnedMemory.ungrounded`); all tracks of a kind in one call per read. Tracks that
-ground to one id are one entry: their points are pooled and their label is the majority vote
-over all their views (a view labelled wrongly opens its own track, and the vote undoes it).
-Labels always come from the network, never from the simulator. Without a grounder the entries
-keep their track ids (``object#3``).
+scorer), so each detection's robust box is handed, when it arrives, to a ``grounder`` (from the
+skills layer) that returns the id of the simulator object or receptacle at that place at that
+moment, by position only, or None; all detections of a kind in one frame in one call. A track
+grounds to the id most of its detections grounded to (ties: the first name); a track none of
+whose detections grounded to anything is a false detection: left out of every read and counted
+in :attr:`LearnedMemory.ungrounded`. Grounding when seen, not when read, matters for what moves
+with an articulated part: an object seen in an open drawer is where the drawer held it, and
+after the drawer closes nothing is at that place any more. Tracks that ground to one id are one
+entry: their points are pooled and their label is the majority vote over all their views (a
+view labelled wrongly opens its own track, and the vote undoes it). Labels always come from the
+network, never from the simulator. Without a grounder the entries keep their track ids
+(``object#3``).
 """
 
 from __future__ import annotations
@@ -46,8 +48,8 @@ class Grounder(Protocol):
 
 
 def _ground_all(grounder: Grounder, kind: str, boxes: list[Box3D]) -> list[tuple[str, str] | None]:
-    """Every box of one read grounded at once (a grounder with ``ground_all`` reads the scene
-    once per read; any other is asked box by box: the same answers)."""
+    """Every box of one frame grounded at once (a grounder with ``ground_all`` reads the scene
+    once per call; any other is asked box by box: the same answers)."""
     many = getattr(grounder, "ground_all", None)
     return list(many(kind, boxes)) if many is not None else [grounder(kind, b) for b in boxes]
 
@@ -76,7 +78,19 @@ class _Track:
         self.view_sum = np.zeros(4)
         self.box: Box3D | None = None  # fused box, cached until new points arrive
         self.rough: Box3D | None = None  # the box of (lo, hi), cached likewise
-        self.grounded: str | None = None  # the simulator id of the last read
+        self.grounds: Counter = Counter()  # simulator ids its detections grounded to, when seen
+        self.n_ungrounded = 0  # its detections that grounded to nothing
+        self.grounded: tuple[str, str] | None = None  # the majority of ``grounds`` (id, room)
+        self._rooms: dict[str, str] = {}
+
+    def ground(self, g: tuple[str, str] | None) -> None:
+        if g is None:
+            self.n_ungrounded += 1
+            return
+        self.grounds[g[0]] += 1
+        self._rooms[g[0]] = g[1]
+        gid = _majority(self.grounds)
+        self.grounded = (gid, self._rooms[gid])
 
     def vote(self, label: str) -> None:
         self.labels[label] += 1
@@ -90,8 +104,8 @@ def _majority(labels: Counter) -> str:
 class LearnedMemory:
     """Fuses learned-mode detections of one phase; the same reading interface as
     :class:`~.fusion.SceneMemory` (``add``, ``forget``, ``seen``, ``objects``, ``receptacles``,
-    ``rough_boxes``). A read grounds all tracks of a kind in one grounder call; fused boxes are
-    cached per track and per group of tracks until new points arrive."""
+    ``rough_boxes``). Detections are grounded as they arrive (one grounder call per kind and
+    frame); fused boxes are cached per track and per group of tracks until new points arrive."""
 
     def __init__(self, config: PerceptionConfig, articulated: Iterable[str] = (),
                  room_names: Mapping[str, str] | None = None, grounder: Grounder | None = None):
@@ -106,7 +120,8 @@ class LearnedMemory:
         self._rng = np.random.default_rng(config.seed + 7919)
         self.n_frames = 0
         self.ungrounded: dict[str, int] = {"object": 0, "receptacle": 0}
-        """Per kind, the tracks left out at its last read because nothing was at their place."""
+        """Per kind, the tracks left out at its last read because none of their detections was
+        anything's place when seen."""
 
     # ------------------------------------------------------------------ association
     def _index(self) -> None:
@@ -117,6 +132,7 @@ class LearnedMemory:
     def add(self, detections: Iterable[Detection]) -> None:
         self.n_frames += 1
         taken: set[int] = set()
+        to_ground: dict[str, list[tuple[_Track, Box3D]]] = {"object": [], "receptacle": []}
         for d in detections:
             if d.points is None or len(d.points) == 0 or d.kind not in self._next:
                 continue
@@ -146,6 +162,7 @@ class LearnedMemory:
             elif t.label != before:  # a track changing its majority label: re-sort the lists
                 self._index()
             t.views += 1
+            to_ground[t.kind].append((t, box_from_points(np.stack([lo, hi]))))
             t.points.append(pts)
             t.n_points += len(pts)
             t.version += 1
@@ -157,14 +174,17 @@ class LearnedMemory:
                 allp = np.concatenate(t.points)
                 keep = self._rng.choice(len(allp), self.config.max_points_per_instance, replace=False)
                 t.points, t.n_points = [allp[keep]], len(keep)
+        if self.grounder is not None:
+            for kind, pairs in to_ground.items():
+                if pairs:
+                    for (t, _box), g in zip(pairs, _ground_all(self.grounder, kind, [b for _t, b in pairs])):
+                        t.ground(g)
 
     def forget(self, kind: str, instance_id: str) -> None:
-        """Drop the tracks of one instance: those grounded to ``instance_id`` at the last read
-        or now, or whose track id it is (an object the agent just moved)."""
-        mine = [t for t in self._tracks if t.kind == kind]
-        now = [None] * len(mine) if self.grounder is None else \
-            [None if g is None else g[0] for g in _ground_all(self.grounder, kind, [self._rough(t) for t in mine])]
-        gone = {id(t) for t, g in zip(mine, now) if instance_id in (t.id, t.grounded, g)}
+        """Drop the tracks of one instance: those grounded to ``instance_id``, or whose track id it
+        is (an object the agent just moved)."""
+        gone = {id(t) for t in self._tracks if t.kind == kind and
+                (t.id == instance_id or (t.grounded is not None and t.grounded[0] == instance_id))}
         self._tracks = [t for t in self._tracks if id(t) not in gone]
         self._index()
 
@@ -183,17 +203,14 @@ class LearnedMemory:
     def _groups(self, kind: str) -> dict[str, tuple[list[_Track], str]]:
         groups: dict[str, tuple[list[_Track], str]] = {}
         lost = 0
-        mine = [t for t in self._tracks if t.kind == kind]
-        found = [(t.id, "") for t in mine] if self.grounder is None else \
-            _ground_all(self.grounder, kind, [self._rough(t) for t in mine])  # no fusing of false tracks
-        for t, g in zip(mine, found):
+        for t in self._tracks:
+            if t.kind != kind:
+                continue
+            g = (t.id, "") if self.grounder is None else t.grounded
             if g is None:
-                t.grounded = None
                 lost += 1
                 continue
-            gid, room = g
-            t.grounded = gid
-            groups.setdefault(gid, ([], room))[0].append(t)
+            groups.setdefault(g[0], ([], g[1]))[0].append(t)
         self.ungrounded[kind] = lost
         return groups
 
@@ -224,11 +241,8 @@ class LearnedMemory:
         detections' robust boxes (no outlier removal, no clustering), for planning the next
         views while the views come in (as :meth:`.fusion.SceneMemory.rough_boxes`); tracks
         that ground to nothing (false detections) are left out."""
-        mine = [t for t in self._tracks if t.kind == kind]
-        boxes = [self._rough(t) for t in mine]
-        if self.grounder is None:
-            return boxes
-        return [b for b, g in zip(boxes, _ground_all(self.grounder, kind, boxes)) if g is not None]
+        return [self._rough(t) for t in self._tracks
+                if t.kind == kind and (self.grounder is None or t.grounded is not None)]
 
     def seen(self, kind: str) -> set[str]:
         return set(self._groups(kind))

@@ -150,6 +150,26 @@ def test_grounding_merges_tracks_of_one_object_and_votes_their_label():
     assert mem.objects() == ()
 
 
+def test_an_object_is_grounded_where_it_was_seen_not_where_it_is_when_read():
+    # an object in an open drawer: seen at x = 0.6; the drawer closes and carries it to x = 0.3
+    where = {"headphones_0": 0.6}
+
+    def grounder(kind, box: Box3D):
+        return ("headphones_0", "") if abs(box.center[0] - where["headphones_0"]) < 0.1 else None
+
+    mem = LearnedMemory(PerceptionConfig(mode="learned"), grounder=grounder)
+    mem.add([det("headphones", (0.6, 0, 0.2)), det("mug", (2.0, 0, 0.5))])  # the mug: nothing there
+    where["headphones_0"] = 0.3
+    objs = mem.objects()
+    assert [(o.object_id, o.label) for o in objs] == [("headphones_0", "headphones")]
+    assert abs(objs[0].box.center[0] - 0.6) < 0.02  # the box is what was seen
+    assert mem.ungrounded["object"] == 1 and len(mem.rough_boxes()) == 1
+    mem.add([det("headphones", (0.3, 0, 0.2))])  # seen again in its new place: the same object
+    assert [o.object_id for o in mem.objects()] == ["headphones_0"]
+    mem.forget("object", "headphones_0")
+    assert mem.objects() == ()
+
+
 def test_receptacle_views_from_two_sides_fuse():
     mem = LearnedMemory(PerceptionConfig(mode="learned"))
     mem.add([det("fridge", (2.0, 0, 0.8), "receptacle", 200, 0.3)])
