@@ -18,7 +18,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from .classes import CLASS_NAMES, N_CLASSES
+from .classes import CLASS_NAMES, N_CLASSES, class_kind
 from .frames import CameraFrame
 
 __all__ = ["SHIPPED_WEIGHTS", "SegNet", "SegNetError", "Segmentation", "frame_input", "load_segnet", "read_segnet",
@@ -57,6 +57,10 @@ class SegNet(nn.Module):
         self.head = nn.Conv2d(chans[0], n_classes, 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.head(self.features(x))
+
+    def features(self, x: torch.Tensor) -> torch.Tensor:
+        """The last decoder level's features (what the 1x1 head turns into logits)."""
         skips = []
         for i, block in enumerate(self.down):
             x = block(x if i == 0 else F.max_pool2d(x, 2))
@@ -65,7 +69,7 @@ class SegNet(nn.Module):
         for block in self.up:
             s = skips.pop()
             x = block(torch.cat([F.interpolate(x, size=s.shape[-2:], mode="bilinear", align_corners=False), s], 1))
-        return self.head(x)
+        return x
 
 
 def frame_input(rgb: np.ndarray, depth_m: np.ndarray) -> torch.Tensor:
@@ -77,23 +81,49 @@ def frame_input(rgb: np.ndarray, depth_m: np.ndarray) -> torch.Tensor:
 
 @dataclass(frozen=True, eq=False)
 class Segmentation:
-    """Per-pixel ``classes`` (H x W int64) and the softmax ``confidence`` of that class."""
+    """The network's reading of one frame.
+
+    - ``classes`` (H x W int64): the most probable class of each pixel, ``confidence`` its
+      softmax probability;
+    - ``kinds`` (H x W int64): the most probable kind (0 background, 1 object, 2 receptacle: the
+      summed probability of its classes), ``kind_confidence`` that sum;
+    - ``probabilities`` ((H * W) x classes float32, row-major pixels): the softmax, from which an
+      instance's label is voted.
+    """
 
     classes: np.ndarray
     confidence: np.ndarray
+    kinds: np.ndarray
+    kind_confidence: np.ndarray
+    probabilities: np.ndarray
+
+
+_FIRST_RECEPTACLE = next(k for k in range(N_CLASSES) if class_kind(k) == "receptacle")
 
 
 def segment(net: SegNet, frame: CameraFrame) -> Segmentation:
-    """Classes of every pixel of ``frame`` (needs its RGB); sides must be multiples of 16."""
+    """Classes of every pixel of ``frame`` (needs its RGB); sides must be multiples of 16. The
+    head runs as one matrix product over pixel rows, so every per-pixel reduction over the
+    classes is over contiguous memory (the softmax over the channel axis of the logits image
+    took a third of a frame's time)."""
     if frame.rgb is None:
         raise SegNetError("the learned segmenter needs the frame's RGB (obs_mode rgb+depth+segmentation)")
     h, w = frame.shape
     if h % 16 or w % 16:
         raise SegNetError(f"frame sides must be multiples of 16, got {h} x {w}")
     with torch.inference_mode():
-        p = torch.softmax(net(frame_input(frame.rgb, frame.depth_m)), 1)[0]
-        conf, cls = p.max(0)
-    return Segmentation(cls.numpy().astype(np.int64), conf.numpy())
+        f = net.features(frame_input(frame.rgb, frame.depth_m))[0]
+        p = F.linear(f.permute(1, 2, 0).reshape(h * w, f.shape[0]), net.head.weight.reshape(net.head.weight.shape[0], -1),
+                     net.head.bias)
+        top, cls = p.max(1, keepdim=True)
+        p.sub_(top).exp_()
+        p /= p.sum(1, keepdim=True)
+        conf = p.gather(1, cls)[:, 0]
+        per_kind = torch.stack([p[:, 0], p[:, 1:_FIRST_RECEPTACLE].sum(1), p[:, _FIRST_RECEPTACLE:].sum(1)], 1)
+        kconf, kind = per_kind.max(1)
+    shape = (h, w)
+    return Segmentation(cls[:, 0].numpy().astype(np.int64).reshape(shape), conf.numpy().reshape(shape),
+                        kind.numpy().astype(np.int64).reshape(shape), kconf.numpy().reshape(shape), p.numpy())
 
 
 _LOADED: dict[str, SegNet] = {}
