@@ -149,6 +149,9 @@ class TrainArgs:
     """Torch threads."""
     init: Path | None = None
     """Weights to start from (warm start, e.g. the shipped ones); default: from scratch."""
+    balance: str = "frame"
+    """How an object crop's category is drawn: 'frame' (among the frame's) or 'dataset' (among
+    all the data's, then a frame showing it: rare categories as often as common ones)."""
 
 
 def _train(args: TrainArgs) -> int:
@@ -158,7 +161,7 @@ def _train(args: TrainArgs) -> int:
         for folder in args.data:
             make_data(DataArgs(out=folder))
     cfg = TrainConfig(minutes=args.minutes, batch=args.batch, crop=args.crop, lr=args.lr, width=args.width, seed=args.seed,
-                      threads=args.threads, init=str(args.init) if args.init is not None else "")
+                      threads=args.threads, init=str(args.init) if args.init is not None else "", balance=args.balance)
     train(args.data, args.out, cfg)
     return 0
 

@@ -7,7 +7,8 @@ drawn uniformly among the frame's object categories), the rest anywhere; crops a
 flipped left-right at random and their brightness jittered. The loss is cross-entropy with
 class weights ``freq ** -0.5`` (normalised to a pixel mean of 1, capped at ``max_weight``), so
 small classes count without drowning the background. The learning rate follows a cosine over
-the time budget; the weights are written every few minutes and at the end (float16 tensors). Several data
+the time budget; the weights are written every few minutes and at the end (float16 tensors). With
+``balance='dataset'`` an object crop's category is drawn over the whole data, not per frame. Several data
 folders (e.g. one per asset tier) are pooled; ``init`` warm-starts from earlier weights.
 """
 
@@ -44,6 +45,10 @@ class TrainConfig:
     object_crops: float = 0.7
     """Share of the crops centred near an object pixel (of an object category of the frame
     drawn uniformly, so a small object is as likely a centre as a large one)."""
+    balance: str = "frame"
+    """How an object crop's category is drawn: 'frame' (a frame with objects, then one of its
+    categories) or 'dataset' (a category of the whole data, then a frame that shows it: every
+    category is a centre equally often, however few frames show it)."""
     lr: float = 3e-3
     """Peak AdamW learning rate."""
     weight_decay: float = 1e-4
@@ -108,17 +113,34 @@ def class_weights(label: np.ndarray, max_weight: float) -> np.ndarray:
     return np.where(freq > 0, np.minimum(w, max_weight), max_weight)
 
 
+def frames_by_category(frames: Frames) -> dict[int, np.ndarray]:
+    """Per object class present in ``frames``: the indices of the frames that show it."""
+    out: dict[int, list[int]] = {}
+    for i, lab in enumerate(frames.label):
+        for k in np.flatnonzero(np.bincount(lab.reshape(-1), minlength=N_CLASSES) * _IS_OBJECT):
+            out.setdefault(int(k), []).append(i)
+    return {k: np.array(v) for k, v in sorted(out.items())}
+
+
 def _batch(frames: Frames, rng: np.random.Generator, n: int, crop: int, object_share: float,
-           with_objects: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
+           with_objects: np.ndarray, by_category: dict[int, np.ndarray] | None = None
+           ) -> tuple[torch.Tensor, torch.Tensor]:
     H, W = frames.label.shape[1:]
     xs = np.empty((n, 4, crop, crop), dtype=np.float32)
     ys = np.empty((n, crop, crop), dtype=np.int64)
+    cats = list(by_category) if by_category else []
     for k in range(n):
         if len(with_objects) and rng.random() < object_share:
-            i = int(with_objects[rng.integers(len(with_objects))])
-            lab = frames.label[i]
-            present = np.unique(lab[_IS_OBJECT[lab]])
-            rr, cc = np.nonzero(lab == present[rng.integers(len(present))])  # each object category alike: small ones too
+            if cats:
+                cat = cats[int(rng.integers(len(cats)))]
+                i = int(by_category[cat][rng.integers(len(by_category[cat]))])
+                lab = frames.label[i]
+            else:
+                i = int(with_objects[rng.integers(len(with_objects))])
+                lab = frames.label[i]
+                present = np.unique(lab[_IS_OBJECT[lab]])
+                cat = present[rng.integers(len(present))]  # each object category of the frame alike: small ones too
+            rr, cc = np.nonzero(lab == cat)
             j = int(rng.integers(len(rr)))
             r0 = int(np.clip(rr[j] - crop // 2 + rng.integers(-crop // 3, crop // 3 + 1), 0, H - crop))
             c0 = int(np.clip(cc[j] - crop // 2 + rng.integers(-crop // 3, crop // 3 + 1), 0, W - crop))
@@ -157,6 +179,9 @@ def train(data: Path | Sequence[Path], out: Path, config: TrainConfig = TrainCon
     frames = load_frames(folders)
     with_objects = np.flatnonzero([_IS_OBJECT[lab].any() for lab in frames.label])  # frame by frame: no N x H x W copy
     weights = torch.tensor(class_weights(frames.label, config.max_weight), dtype=torch.float32)
+    if config.balance not in ("frame", "dataset"):
+        raise ValueError(f"TrainConfig.balance must be 'frame' or 'dataset', got {config.balance!r}")
+    by_category = frames_by_category(frames) if config.balance == "dataset" else None
     log(f"{len(frames)} frames ({len(with_objects)} with objects) from {', '.join(map(str, folders))}")
     net = read_segnet(config.init) if config.init else SegNet(config.width)
     if config.init:
@@ -175,7 +200,7 @@ def train(data: Path | Sequence[Path], out: Path, config: TrainConfig = TrainCon
             break
         for g in opt.param_groups:
             g["lr"] = config.lr * (0.02 + 0.98 * 0.5 * (1 + math.cos(math.pi * el / budget_s)))
-        x, y = _batch(frames, rng, n_crops, config.crop, config.object_crops, with_objects)
+        x, y = _batch(frames, rng, n_crops, config.crop, config.object_crops, with_objects, by_category)
         loss = F.cross_entropy(net(x.contiguous(memory_format=torch.channels_last)), y, weight=weights)
         opt.zero_grad(set_to_none=True)
         loss.backward()
