@@ -17,8 +17,10 @@ whose detections grounded to anything is a false detection: left out of every re
 in :attr:`LearnedMemory.ungrounded`. Grounding when seen, not when read, matters for what moves
 with an articulated part: an object seen in an open drawer is where the drawer held it, and
 after the drawer closes nothing is at that place any more. Tracks that ground to one id are one
-entry: their points are pooled and their label is the majority vote over all their views (a
-view labelled wrongly opens its own track, and the vote undoes it). Labels always come from the
+entry: a receptacle's points are pooled, an object's box is its largest track's (the others
+are mostly the network's fringes touching it), and the label is the majority vote over all their
+views (for objects weighted by points; a view labelled wrongly opens its own track, and the vote
+undoes it). Labels always come from the
 network, never from the simulator. Without a grounder the entries keep their track ids
 (``object#3``).
 """
@@ -69,6 +71,8 @@ class _Track:
     def __init__(self, tid: str, kind: str):
         self.id, self.kind = tid, kind
         self.labels: Counter = Counter()
+        self.label_points: Counter = Counter()  # per label, the points of the detections that gave it
+        self.seen_points = 0  # points of all its detections (before any thinning)
         self.label = ""  # the majority label (ties: the first name), updated with each detection
         self.points: list[np.ndarray] = []
         self.n_points = 0
@@ -157,6 +161,8 @@ class LearnedMemory:
             t.lo, t.hi = np.minimum(t.lo, lo), np.maximum(t.hi, hi)
             before = t.label
             t.vote(d.label)
+            t.label_points[d.label] += len(pts)
+            t.seen_points += len(pts)
             if new:  # the last track: the end of its label's list
                 self._by_label.setdefault((t.kind, t.label), []).append(t)
             elif t.label != before:  # a track changing its majority label: re-sort the lists
@@ -227,14 +233,25 @@ class LearnedMemory:
         return box
 
     def _fused(self, tracks: list[_Track]) -> tuple[Box3D, str, int, tuple[float, float, float] | None]:
+        """An entry from the tracks grounded to one id. A receptacle pools them all (seen from
+        several sides, its tracks are its parts). An object takes its box and viewpoint from its
+        largest track alone (most points seen) and its label by points, not views: the other
+        tracks of an object are mostly the network's fringes (its label bled onto the shelf or
+        the panel behind, a neighbour's pixels joined) that ground to the object because they
+        touch it; pooled, they moved a fused object box 5-25 cm (a shampoo bottle on a shelf,
+        a milk carton on a counter)."""
         labels: Counter = Counter()
         for t in tracks:
-            labels.update(t.labels)
+            labels.update(t.label_points if tracks[0].kind == "object" else t.labels)
         label = _majority(labels)
+        views = sum(t.views for t in tracks)
+        if tracks[0].kind == "object":
+            main = max(tracks, key=lambda t: t.seen_points)  # ties: the first track
+            tracks = [main]
         box = self._group_box(tracks)
         acc = sum((t.view_sum for t in tracks), np.zeros(4))
         view = tuple(float(v) for v in acc[:3] / acc[3]) if acc[3] > 0 else None
-        return box, label, sum(t.views for t in tracks), view
+        return box, label, views, view
 
     def rough_boxes(self, kind: str = "object") -> list[Box3D]:
         """A box per track of ``kind`` that grounds to something, cheaply: the union of its

@@ -79,6 +79,52 @@ def test_a_one_pixel_gap_does_not_part_an_instance_but_a_wide_one_does():
     assert sorted(d.pixels for d in dets) == [36, 72]
 
 
+def test_an_object_the_network_is_unsure_of_between_categories_is_still_detected():
+    from mopor_maniskill.perception.detect import kind_classes
+
+    depth = np.full((H, W), 3.0)
+    depth[30:36, 10:22] = 2.0
+    probs = np.zeros((H, W, N_CLASSES), np.float32)
+    probs[..., 0] = 1.0  # background
+    orange, lemon = class_index("object", "orange"), class_index("object", "lemon")
+    probs[30:36, 10:22] = 0.0
+    probs[30:36, 10:22, 0] = 0.2
+    probs[30:36, 10:22, APPLE] = 0.35  # apple, orange, lemon: no class reaches 0.4, the object kind 0.8
+    probs[30:36, 10:22, orange] = 0.3
+    probs[30:36, 10:22, lemon] = 0.15
+    classes, confidence = probs.argmax(2), probs.max(2)
+    assert split_instances(frame(depth), classes, PerceptionConfig(mode="learned"), confidence) == []
+    kinds = np.where(probs[..., 1:80].sum(2) > probs[..., 0], 1, 0)
+    kconf = np.maximum(probs[..., 1:80].sum(2), probs[..., 0])
+    kc = kind_classes(kinds, probs.reshape(H * W, -1), kconf, 0.4)
+    dets = split_instances(frame(depth), kc, PerceptionConfig(mode="learned"))
+    assert [(d.kind, d.label, d.pixels) for d in dets] == [("object", "apple", 72)]
+
+
+def test_touching_objects_of_two_categories_stay_two_instances():
+    from mopor_maniskill.perception.detect import kind_classes
+
+    depth = np.full((H, W), 3.0)
+    depth[30:36, 10:22] = 2.0  # a mug beside an apple, touching, at one depth
+    probs = np.zeros((H * W, N_CLASSES), np.float32)
+    probs[:, 0] = 1.0
+    mug = class_index("object", "mug")
+    area = np.zeros((H, W), bool)
+    area[30:36, 10:16] = True
+    probs[area.reshape(-1)] = 0.0
+    probs[area.reshape(-1), APPLE] = 0.9
+    probs[area.reshape(-1), 0] = 0.1
+    area2 = np.zeros((H, W), bool)
+    area2[30:36, 16:22] = True
+    probs[area2.reshape(-1)] = 0.0
+    probs[area2.reshape(-1), mug] = 0.9
+    probs[area2.reshape(-1), 0] = 0.1
+    kinds = (area | area2).astype(int)
+    kconf = np.where(area | area2, 0.9, 1.0)
+    dets = split_instances(frame(depth), kind_classes(kinds, probs, kconf, 0.4), PerceptionConfig(mode="learned"))
+    assert sorted((d.label, d.pixels) for d in dets) == [("apple", 36), ("mug", 36)]
+
+
 @pytest.fixture(scope="module")
 def weights(tmp_path_factory):
     torch.manual_seed(0)
@@ -106,6 +152,41 @@ def test_learned_labels_come_from_the_network_not_the_segment_table(weights):
     net_classes = segment(load_segnet(weights), f).classes
     assert {d.label for d in a} <= {CLASS_NAMES[k] for k in np.unique(net_classes)}
     assert all(d.instance_id == "" for d in a)
+
+
+def test_segment_reads_the_softmax_of_the_network(weights):
+    rng = np.random.default_rng(3)
+    f = frame(rng.uniform(1.0, 3.0, (H, W)), rgb=rng.integers(0, 255, (H, W, 3)).astype(np.uint8))
+    net = load_segnet(weights)
+    from mopor_maniskill.perception.segnet import frame_input
+
+    with torch.inference_mode():
+        p = torch.softmax(net(frame_input(f.rgb, f.depth_m)), 1)[0].numpy()  # classes x H x W
+    seg = segment(net, f)
+    assert np.array_equal(seg.classes, p.argmax(0)) and np.allclose(seg.confidence, p.max(0), atol=1e-5)
+    assert np.allclose(seg.probabilities, p.reshape(N_CLASSES, -1).T, atol=1e-5)
+    per_kind = np.stack([p[0], p[1:80].sum(0), p[80:].sum(0)])
+    assert np.array_equal(seg.kinds, per_kind.argmax(0)) and np.allclose(seg.kind_confidence, per_kind.max(0), atol=1e-5)
+
+
+def test_dataset_balance_makes_a_rare_category_a_crop_centre_as_often_as_a_common_one():
+    from mopor_maniskill.perception.segnet_train import Frames, _batch, frames_by_category
+
+    n = 40
+    label = np.zeros((n, 64, 64), np.uint8)
+    label[:, 5:15, 5:15] = APPLE  # every frame
+    mug = class_index("object", "mug")
+    label[0, 40:50, 40:50] = mug  # one frame of forty
+    frames = Frames(np.zeros((n, 64, 64, 3), np.uint8), np.ones((n, 64, 64), np.float16), label)
+    by_cat = frames_by_category(frames)
+    assert sorted(by_cat) == [APPLE, mug] and by_cat[mug].tolist() == [0]
+    with_objects = np.arange(n)
+    rng = np.random.default_rng(0)
+    _x, y = _batch(frames, rng, 400, 16, 1.0, with_objects, by_cat)
+    share = float(np.mean([(yy == mug).any() for yy in y.numpy()]))
+    _x, y = _batch(frames, np.random.default_rng(0), 400, 16, 1.0, with_objects)
+    per_frame = float(np.mean([(yy == mug).any() for yy in y.numpy()]))
+    assert share > 0.35 and per_frame < 0.1
 
 
 def test_class_weights_favour_rare_classes():
