@@ -40,7 +40,7 @@ def _rule_map(seg, rule: str, min_confidence: float) -> tuple[np.ndarray, np.nda
         return seg.classes, (seg.classes > 0) & (seg.confidence >= min_confidence) & (kind_of[seg.classes] > 0)
     if rule == "kind":
         return seg.kinds, (seg.kinds > 0) & (seg.kind_confidence >= min_confidence)
-    key = kind_classes(seg.kinds, seg.probabilities, seg.kind_confidence, min_confidence)
+    key = kind_classes(seg.kinds, seg.logits, seg.kind_confidence, min_confidence)
     return key, key > 0
 
 
@@ -93,7 +93,9 @@ def score(folders, weights, max_frames: int, min_pixels: int, config: Perception
                         c["covered"] += 1
                         c["merged"] += any((det & o).sum() >= 0.3 * o.sum() for k, o in objects.items() if k != code)
                         if rule == "kind":
-                            s = seg.probabilities[det].sum(0)
+                            lg = seg.logits[det.reshape(-1)]
+                            s = np.exp(lg - lg.max(1, keepdims=True))
+                            s = (s / s.sum(1, keepdims=True)).sum(0)
                             guess = int(np.argmax(np.where(kind_of == 1, s, -1.0)))
                         else:
                             guess = int(np.bincount(key.reshape(-1)[det]).argmax())

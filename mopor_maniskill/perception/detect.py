@@ -328,16 +328,18 @@ def detect_learned(frame: CameraFrame, config: PerceptionConfig) -> list[Detecti
     seg = segment(net, frame)
     if config.instance_by == "class":
         return split_instances(frame, seg.classes, config, seg.confidence)
-    return split_instances(frame, kind_classes(seg.kinds, seg.probabilities, seg.kind_confidence, config.min_confidence),
+    return split_instances(frame, kind_classes(seg.kinds, seg.logits, seg.kind_confidence, config.min_confidence),
                            config)
 
 
-def kind_classes(kinds: np.ndarray, probabilities: np.ndarray, confidence: np.ndarray, min_confidence: float) -> np.ndarray:
+def kind_classes(kinds: np.ndarray, scores: np.ndarray, confidence: np.ndarray, min_confidence: float) -> np.ndarray:
     """Per pixel whose most probable kind (object / receptacle) has at least ``min_confidence``:
     the most probable class of that kind; 0 elsewhere. An object the network is unsure of
     between categories keeps its pixels: by class confidence they fall below the threshold and
     the rest scatter into fragments under ``min_pixels`` (on held-out frames 97% of object
-    instances of 20 px or more are covered by one detection this way, 91% by class)."""
+    instances of 20 px or more are covered by one detection this way, 91% by class).
+    ``scores``: per row-major pixel, a score per class that orders the classes as their
+    probabilities do (the logits or the softmax)."""
     from .classes import CLASS_NAMES, class_kind
 
     kind_of = _class_kinds(len(CLASS_NAMES), class_kind)
@@ -348,5 +350,5 @@ def kind_classes(kinds: np.ndarray, probabilities: np.ndarray, confidence: np.nd
         rows = np.flatnonzero((flat_kind == kind) & ok)
         cols = np.flatnonzero(kind_of == kind)
         if len(rows):
-            out[rows] = cols[np.asarray(probabilities)[rows][:, cols].argmax(1)]
+            out[rows] = cols[np.asarray(scores)[rows][:, cols].argmax(1)]
     return out.reshape(kinds.shape)

@@ -87,15 +87,15 @@ class Segmentation:
       softmax probability;
     - ``kinds`` (H x W int64): the most probable kind (0 background, 1 object, 2 receptacle: the
       summed probability of its classes), ``kind_confidence`` that sum;
-    - ``probabilities`` ((H * W) x classes float32, row-major pixels): the softmax, from which an
-      instance's label is voted.
+    - ``logits`` ((H * W) x classes float32, row-major pixels): the head's output, from which the
+      most probable class of a kind is read.
     """
 
     classes: np.ndarray
     confidence: np.ndarray
     kinds: np.ndarray
     kind_confidence: np.ndarray
-    probabilities: np.ndarray
+    logits: np.ndarray
 
 
 _FIRST_RECEPTACLE = next(k for k in range(N_CLASSES) if class_kind(k) == "receptacle")
@@ -103,9 +103,10 @@ _FIRST_RECEPTACLE = next(k for k in range(N_CLASSES) if class_kind(k) == "recept
 
 def segment(net: SegNet, frame: CameraFrame) -> Segmentation:
     """Classes of every pixel of ``frame`` (needs its RGB); sides must be multiples of 16. The
-    head runs as one matrix product over pixel rows, so every per-pixel reduction over the
-    classes is over contiguous memory (the softmax over the channel axis of the logits image
-    took a third of a frame's time)."""
+    head runs as one product over pixel rows, so every per-pixel reduction over the classes
+    reads contiguous memory (a softmax over the channel axis of the logits image took a third
+    of a frame's time), and the softmax is never normalised class by class: the kinds need
+    only its sums."""
     if frame.rgb is None:
         raise SegNetError("the learned segmenter needs the frame's RGB (obs_mode rgb+depth+segmentation)")
     h, w = frame.shape
@@ -113,17 +114,17 @@ def segment(net: SegNet, frame: CameraFrame) -> Segmentation:
         raise SegNetError(f"frame sides must be multiples of 16, got {h} x {w}")
     with torch.inference_mode():
         f = net.features(frame_input(frame.rgb, frame.depth_m).contiguous(memory_format=torch.channels_last))[0]
-        p = F.linear(f.permute(1, 2, 0).reshape(h * w, f.shape[0]), net.head.weight.reshape(net.head.weight.shape[0], -1),
-                     net.head.bias)
-        top, cls = p.max(1, keepdim=True)
-        p.sub_(top).exp_()
-        p /= p.sum(1, keepdim=True)
-        conf = p.gather(1, cls)[:, 0]
-        per_kind = torch.stack([p[:, 0], p[:, 1:_FIRST_RECEPTACLE].sum(1), p[:, _FIRST_RECEPTACLE:].sum(1)], 1)
-        kconf, kind = per_kind.max(1)
+        logits = F.linear(f.permute(1, 2, 0).reshape(h * w, f.shape[0]),
+                          net.head.weight.reshape(net.head.weight.shape[0], -1), net.head.bias)
+        top, cls = logits.max(1, keepdim=True)
+        e = torch.exp(logits - top)
+        per_kind = torch.stack([e[:, 0], e[:, 1:_FIRST_RECEPTACLE].sum(1), e[:, _FIRST_RECEPTACLE:].sum(1)], 1)
+        total = per_kind.sum(1)
+        kconf, kind = (per_kind / total[:, None]).max(1)
+        conf = 1.0 / total  # the top class's exp is 1
     shape = (h, w)
     return Segmentation(cls[:, 0].numpy().astype(np.int64).reshape(shape), conf.numpy().reshape(shape),
-                        kind.numpy().astype(np.int64).reshape(shape), kconf.numpy().reshape(shape), p.numpy())
+                        kind.numpy().astype(np.int64).reshape(shape), kconf.numpy().reshape(shape), logits.numpy())
 
 
 _LOADED: dict[str, SegNet] = {}

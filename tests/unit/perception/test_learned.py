@@ -164,7 +164,7 @@ def test_segment_reads_the_softmax_of_the_network(weights):
         p = torch.softmax(net(frame_input(f.rgb, f.depth_m)), 1)[0].numpy()  # classes x H x W
     seg = segment(net, f)
     assert np.array_equal(seg.classes, p.argmax(0)) and np.allclose(seg.confidence, p.max(0), atol=1e-5)
-    assert np.allclose(seg.probabilities, p.reshape(N_CLASSES, -1).T, atol=1e-5)
+    assert np.array_equal(seg.logits.argmax(1), p.reshape(N_CLASSES, -1).argmax(0))
     per_kind = np.stack([p[0], p[1:80].sum(0), p[80:].sum(0)])
     assert np.array_equal(seg.kinds, per_kind.argmax(0)) and np.allclose(seg.kind_confidence, per_kind.max(0), atol=1e-5)
 
@@ -249,6 +249,18 @@ def test_an_object_is_grounded_where_it_was_seen_not_where_it_is_when_read():
     assert [o.object_id for o in mem.objects()] == ["headphones_0"]
     mem.forget("object", "headphones_0")
     assert mem.objects() == ()
+
+
+def test_an_object_box_is_its_largest_track_not_the_fringes_that_touch_it():
+    # a bottle on a shelf: its own track (many points, its label) and a fringe the network bled
+    # onto the panel behind it (few points, another label), which touches it and so grounds to it
+    mem = LearnedMemory(PerceptionConfig(mode="learned"), grounder=lambda kind, box: ("shampoo_0", ""))
+    for _ in range(3):
+        mem.add([det("shampoo", (1.0, 0.0, 1.0), n=200), det("strawberry_box", (1.0, 0.15, 1.0), n=20, half=0.08)])
+    mem.add([det("strawberry_box", (1.0, 0.15, 1.0), n=20, half=0.08)])
+    (obj,) = mem.objects()
+    assert obj.label == "shampoo" and obj.n_views == 7  # by points, not by views (3 against 4)
+    assert abs(obj.box.center[1]) < 0.01 and obj.box.size[1] < 0.07
 
 
 def test_receptacle_views_from_two_sides_fuse():
