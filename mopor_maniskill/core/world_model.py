@@ -19,7 +19,7 @@ from typing import Literal
 import numpy as np
 
 from .belief import LocationBelief
-from .boxes import Box3D, BoxArray, boxes_overlap_matrix
+from .boxes import Box3D, BoxArray, boxes_overlap_matrix, rect_overlap
 from .navgrid import M2D
 from .planning import CallableMetric, EuclideanMetric, ObjectState, PlanningState, Point
 from .receptacle_grid import ReceptacleGrid
@@ -35,6 +35,7 @@ __all__ = [
     "WorldModel",
     "WorldModelError",
     "planning_state_from_world_model",
+    "with_felt",
 ]
 
 AT_GOAL_M = 0.10
@@ -103,6 +104,30 @@ class ObjectEntry:
             lo, hi = c[a] - ext / 2, c[a] + ext / 2
             c[a] = lo + want / 2 if off[a] > 0 else hi - want / 2
         return tuple(float(v) for v in c)  # type: ignore[return-value]
+
+
+def with_felt(seen, felt, target: Box3D | None = None) -> tuple[ObjectEntry, ...]:
+    """The view-perceived entries ``seen`` with the observations ``felt`` (not from the views: a
+    place that failed on the occupied ``target``, the box the carried object would have filled,
+    names its occupant there) taken in: a felt object the views did not show is added, and one
+    they showed clear of the target in the floor plane is moved to where it was felt. The views
+    alone can leave the target free in the world model (they saw only the occupant's near face:
+    a teddy bear in a fridge seen as a 1 cm slab in front of the apple's goal), and the same
+    place is tried again (multi-10-fo seed 4545 #4: three places on one occupied goal)."""
+    out = list(seen)
+    at = {e.object_id: k for k, e in enumerate(out)}
+    for f in felt:
+        k = at.get(f.object_id)
+        if k is None:
+            out.append(f)
+            continue
+        if target is None:
+            continue
+        a = out[k].box
+        if not rect_overlap(np.array(a.center[:2]), np.array(a.size[:2]) / 2, np.array(a.yaw),
+                            np.array(target.center[:2]), np.array(target.size[:2]) / 2, np.array(target.yaw)):
+            out[k] = f
+    return tuple(out)
 
 
 @dataclass(frozen=True)

@@ -56,6 +56,7 @@ from mopor_maniskill.core.world_model import (
     ObjectEntry,
     WorldModel,
     planning_state_from_world_model,
+    with_felt,
 )
 from mopor_maniskill.perception import PerceptionConfig
 from mopor_maniskill.perception.floor_map import FloorEvidence
@@ -132,6 +133,9 @@ class EpisodeRunner:
         self.collisions: KnownCollisions | None = None
         self.abandoned: set[str] = set()
         self.strangers = Strangers()  # current-state objects the goal state never showed
+        self.felt: dict[str, tuple[ObjectEntry, Box3D, str]] = {}
+        """Occupants a failed place named: occupant id -> (its entry at the target, the target's
+        box, the object that was carried there); kept until one of the two is moved."""
         self.planned_buffers: dict = {}  # buffers an episode planner promised (object id -> ResolvedGoal)
         self.outcome = EpisodeOutcome()
         self.wm: WorldModel | None = None
@@ -401,6 +405,7 @@ class EpisodeRunner:
         reason, left_open, failures = "", "", ()
         goal_fn = yaw = None
         felt: list[ObjectEntry] = []
+        felt_at: Box3D | None = None
         was = self.wm.object(oid).current
         where = self._place_target(oid) if target == "goal" else self._buffer_target(oid, res)
         if where is None:
@@ -411,7 +416,7 @@ class EpisodeRunner:
                 left_open = carry(run, oid, dst, goal_fn, yaw)
             except CarryFailed as exc:
                 reason, failures = str(exc), (exc.result.status,)
-                felt = self._occupant_seen(oid, exc.result, goal_fn)
+                felt, felt_at = self._occupant_seen(oid, exc.result, goal_fn)
         stashed = None  # where a failed carry put the object down, when on a free surface
         if reason and self.u.held_object == oid:
             stashed = stash(run, oid, self.wm.object(oid).goal.centroid[:2])
@@ -422,10 +427,12 @@ class EpisodeRunner:
             self.abandoned.difference_update(
                 self.carries.cleared(self.abandoned, lambda a: self.wm.object(a).goal.centroid, was.centroid))
         if stashed is not None:
-            found, lost = self._after_move(oid, ok=True, placed_at=stashed, at_goal=False, placed_yaw=0.0, felt=felt)
+            found, lost = self._after_move(oid, ok=True, placed_at=stashed, at_goal=False, placed_yaw=0.0, felt=felt,
+                                           felt_at=felt_at)
         else:
             found, lost = self._after_move(oid, ok=not reason, placed_at=None if reason else np.asarray(goal_fn(), float),
-                                           at_goal=target == "goal", placed_yaw=yaw if not reason else 0.0, felt=felt)
+                                           at_goal=target == "goal", placed_yaw=yaw if not reason else 0.0, felt=felt,
+                                           felt_at=felt_at)
         note = reason or (f"placed; left open ({left_open})" if left_open else "")
         return StepRecord(index, "pick-place" if target == "goal" else "buffer", oid, target, not reason, note,
                           travelled, found, failures=failures, lost=lost)
@@ -457,13 +464,14 @@ class EpisodeRunner:
         return StepRecord(index, "buffer", sid, "buffer", not reason, note,
                           float(sum(r.traversal_m for r in run.results)), found, failures=failures, lost=lost)
 
-    def _occupant_seen(self, oid: str, result, target_fn) -> list[ObjectEntry]:
+    def _occupant_seen(self, oid: str, result, target_fn) -> tuple[list[ObjectEntry], Box3D | None]:
         """A place that failed on an occupied target names the occupant: an observation of it
-        there (Algorithm 1, lines 18-19), kept where the views did not perceive it (a thin, dark
-        object): at the target, with its goal-state size (a stranger: the carried object's)."""
+        there (Algorithm 1, lines 18-19), at the target, with its goal-state size (a stranger:
+        the carried object's). It counts where the views did not perceive the occupant (a thin,
+        dark object) or perceived it clear of the target (:func:`~mopor_maniskill.core.world_model.with_felt`)."""
         occ = result.detail.get("occupant")
         if result.status is not SkillStatus.TARGET_OCCUPIED or not occ or target_fn is None:
-            return []
+            return [], None
         size = tuple(self.wm.object(oid).goal.box.size)
         known = {o.object_id for o in self.wm.objects}
         if occ in known:
@@ -475,18 +483,19 @@ class EpisodeRunner:
         # says now: the carry closes what it opened, and a goal in a drawer then moves away
         # from the occupant the agent perceived in the goal state's open drawer
         xyz = np.asarray(result.detail.get("at", target_fn()), float)
+        target = Box3D(tuple(float(v) for v in xyz), size)
         xyz[2] += (size_occ[2] - size[2]) / 2  # resting on the same surface
         c = tuple(float(v) for v in xyz)
-        return [ObjectEntry(occ, label, c, Box3D(c, size_occ))]
+        return [ObjectEntry(occ, label, c, Box3D(c, size_occ))], target
 
     def _after_move(self, oid: str | None, ok: bool, placed_at=None, before: set[str] | None = None,
                     at_goal: bool = False, placed_yaw: float = 0.0,
-                    felt=()) -> tuple[tuple[str, ...], tuple[str, ...]]:
+                    felt=(), felt_at: Box3D | None = None) -> tuple[tuple[str, ...], tuple[str, ...]]:
         """Update the world model after a skill: the moved object where it was put, at the
         heading it was put down with (done when put at its goal: the place skill checks it
         settled within 5 cm of the target), then every view's discoveries and the entries of
-        ``felt`` (observations not from the views: see :meth:`_occupant_seen`) of objects the
-        views did not show. Returns (found: objects
+        ``felt`` (observations not from the views, at the occupied target ``felt_at``: see
+        :meth:`_occupant_seen`) of objects the views did not show or showed clear of the target. Returns (found: objects
         unseen at the start of the episode and in ``before`` (default: unseen now) that are seen
         now, lost: objects not in ``before`` that are unseen now)."""
         privileged.drop_held(self.ctx)  # a failed carry: put it down where it is
@@ -506,9 +515,13 @@ class EpisodeRunner:
                 look(self.ctx)
                 wm = wm.with_object(oid, current=None, status="unseen")
         known = {x.object_id for x in wm.objects}
+        if oid is not None and ok:  # a moved occupant, or the carried object placed at last
+            self.felt = {k: v for k, v in self.felt.items() if oid not in (k, v[2])}
+        for e in felt:
+            self.felt[e.object_id] = (e, felt_at, oid)
         seen = self._fused(mem.objects)
-        shown = {e.object_id for e in seen}
-        seen = tuple(seen) + tuple(e for e in felt if e.object_id not in shown)
+        for e, at, _carried in self.felt.values():  # until moved: the next views show the same near face
+            seen = with_felt(seen, [e], at)
         self.strangers.note(seen, known)
         others = [e for e in seen if e.object_id in known and (e.object_id != oid or not ok)]
         self.wm = not_done_while_missed(wm.with_observations(others, self.pose()), self.carries.missed_goal)
