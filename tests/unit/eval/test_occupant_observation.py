@@ -36,8 +36,9 @@ def closed_drawer_target():  # where the target function points once the drawer 
 
 def test_the_occupant_is_entered_where_the_failed_place_was_aimed():
     at = (7.876, 3.707, 0.1255)
-    [e] = EpisodeRunner._occupant_seen(_runner(), "towel_0", _occupied(at=at), closed_drawer_target)
+    [e], target = EpisodeRunner._occupant_seen(_runner(), "towel_0", _occupied(at=at), closed_drawer_target)
     assert e.object_id == "candle_0" and e.label == "candle"
+    assert target.center == at and target.size == TOWEL_GOAL.size  # the box the towel would have filled
     assert e.centroid[:2] == at[:2]
     assert e.box.size == CANDLE_GOAL.size
     # resting on the surface the towel was to rest on
@@ -45,10 +46,10 @@ def test_the_occupant_is_entered_where_the_failed_place_was_aimed():
 
 
 def test_without_the_aim_the_target_function_is_used():
-    [e] = EpisodeRunner._occupant_seen(_runner(), "towel_0", _occupied(), closed_drawer_target)
+    [e], _target = EpisodeRunner._occupant_seen(_runner(), "towel_0", _occupied(), closed_drawer_target)
     assert e.centroid[:2] == tuple(closed_drawer_target()[:2])
 
 
 def test_other_failures_are_no_observation():
     res = SkillResult("place", False, "far", status=SkillStatus.OUT_OF_REACH, detail={"occupant": "candle_0"})
-    assert EpisodeRunner._occupant_seen(_runner(), "towel_0", res, closed_drawer_target) == []
+    assert EpisodeRunner._occupant_seen(_runner(), "towel_0", res, closed_drawer_target) == ([], None)
