@@ -20,9 +20,8 @@ after the drawer closes nothing is at that place any more. Tracks that ground to
 entry: a receptacle's points are pooled, an object's box is its largest track's (the others
 are mostly the network's fringes touching it), and the label is the majority vote over all their
 views (for objects weighted by points; a view labelled wrongly opens its own track, and the vote
-undoes it). Labels always come from the
-network, never from the simulator. Without a grounder the entries keep their track ids
-(``object#3``).
+undoes it). Labels always come from the network, never from the simulator. Without a grounder
+the entries keep their track ids (``object#3``).
 """
 
 from __future__ import annotations
