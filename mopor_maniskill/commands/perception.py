@@ -18,6 +18,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 from mopor_maniskill.core.output_paths import OutputPathError, atomic_write_text, check_output_dir
 from mopor_maniskill.core.subcommands import run_subcommand
@@ -149,7 +150,7 @@ class TrainArgs:
     """Torch threads."""
     init: Path | None = None
     """Weights to start from (warm start, e.g. the shipped ones); default: from scratch."""
-    balance: str = "frame"
+    balance: Literal["frame", "dataset"] = "frame"
     """How an object crop's category is drawn: 'frame' (among the frame's) or 'dataset' (among
     all the data's, then a frame showing it: rare categories as often as common ones)."""
 

@@ -106,19 +106,21 @@ class ObjectEntry:
         return tuple(float(v) for v in c)  # type: ignore[return-value]
 
 
-def with_felt(seen, felt, target: Box3D | None = None) -> tuple[ObjectEntry, ...]:
-    """The view-perceived entries ``seen`` with the observations ``felt`` (not from the views: a
-    place that failed on the occupied ``target``, the box the carried object would have filled,
-    names its occupant there) taken in: a felt object the views did not show is added, and one
-    they showed clear of the target in the floor plane is moved to where it was felt. The views
-    alone can leave the target free in the world model (they saw only the occupant's near face:
-    a teddy bear in a fridge seen as a 1 cm slab in front of the apple's goal), and the same
-    place is tried again (multi-10-fo seed 4545 #4: three places on one occupied goal)."""
+def with_felt(seen, felt) -> tuple[ObjectEntry, ...]:
+    """The view-perceived entries ``seen`` with the observations ``felt`` taken in: pairs of an
+    entry not from the views and the target where it was felt (a place that failed on the
+    occupied target, the box the carried object would have filled, names its occupant there;
+    None: no target). A felt object the views did not show is added, and one they showed clear
+    of its target in the floor plane is moved to where it was felt. The views alone can leave
+    the target free in the world model (they saw only the occupant's near face: a teddy bear in
+    a fridge seen as a 1 cm slab in front of the apple's goal), and the same place is tried
+    again (multi-10-fo seed 4545 #4: three places on one occupied goal)."""
     out = list(seen)
     at = {e.object_id: k for k, e in enumerate(out)}
-    for f in felt:
+    for f, target in felt:
         k = at.get(f.object_id)
         if k is None:
+            at[f.object_id] = len(out)
             out.append(f)
             continue
         if target is None:

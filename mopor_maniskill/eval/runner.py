@@ -135,7 +135,8 @@ class EpisodeRunner:
         self.strangers = Strangers()  # current-state objects the goal state never showed
         self.felt: dict[str, tuple[ObjectEntry, Box3D, str]] = {}
         """Occupants a failed place named: occupant id -> (its entry at the target, the target's
-        box, the object that was carried there); kept until one of the two is moved."""
+        box, the object that was carried there); kept until the occupant is moved or the carried
+        object is placed at its goal."""
         self.planned_buffers: dict = {}  # buffers an episode planner promised (object id -> ResolvedGoal)
         self.outcome = EpisodeOutcome()
         self.wm: WorldModel | None = None
@@ -404,8 +405,6 @@ class EpisodeRunner:
         run = SkillRun(self.ctx)
         reason, left_open, failures = "", "", ()
         goal_fn = yaw = None
-        felt: list[ObjectEntry] = []
-        felt_at: Box3D | None = None
         was = self.wm.object(oid).current
         where = self._place_target(oid) if target == "goal" else self._buffer_target(oid, res)
         if where is None:
@@ -416,7 +415,8 @@ class EpisodeRunner:
                 left_open = carry(run, oid, dst, goal_fn, yaw)
             except CarryFailed as exc:
                 reason, failures = str(exc), (exc.result.status,)
-                felt, felt_at = self._occupant_seen(oid, exc.result, goal_fn)
+                occupants, at = self._occupant_seen(oid, exc.result, goal_fn)
+                self.felt.update({e.object_id: (e, at, oid) for e in occupants})
         stashed = None  # where a failed carry put the object down, when on a free surface
         if reason and self.u.held_object == oid:
             stashed = stash(run, oid, self.wm.object(oid).goal.centroid[:2])
@@ -427,12 +427,10 @@ class EpisodeRunner:
             self.abandoned.difference_update(
                 self.carries.cleared(self.abandoned, lambda a: self.wm.object(a).goal.centroid, was.centroid))
         if stashed is not None:
-            found, lost = self._after_move(oid, ok=True, placed_at=stashed, at_goal=False, placed_yaw=0.0, felt=felt,
-                                           felt_at=felt_at)
+            found, lost = self._after_move(oid, ok=True, placed_at=stashed, at_goal=False, placed_yaw=0.0)
         else:
             found, lost = self._after_move(oid, ok=not reason, placed_at=None if reason else np.asarray(goal_fn(), float),
-                                           at_goal=target == "goal", placed_yaw=yaw if not reason else 0.0, felt=felt,
-                                           felt_at=felt_at)
+                                           at_goal=target == "goal", placed_yaw=yaw if not reason else 0.0)
         note = reason or (f"placed; left open ({left_open})" if left_open else "")
         return StepRecord(index, "pick-place" if target == "goal" else "buffer", oid, target, not reason, note,
                           travelled, found, failures=failures, lost=lost)
@@ -490,12 +488,12 @@ class EpisodeRunner:
 
     def _after_move(self, oid: str | None, ok: bool, placed_at=None, before: set[str] | None = None,
                     at_goal: bool = False, placed_yaw: float = 0.0,
-                    felt=(), felt_at: Box3D | None = None) -> tuple[tuple[str, ...], tuple[str, ...]]:
+                    ) -> tuple[tuple[str, ...], tuple[str, ...]]:
         """Update the world model after a skill: the moved object where it was put, at the
         heading it was put down with (done when put at its goal: the place skill checks it
-        settled within 5 cm of the target), then every view's discoveries and the entries of
-        ``felt`` (observations not from the views, at the occupied target ``felt_at``: see
-        :meth:`_occupant_seen`) of objects the views did not show or showed clear of the target. Returns (found: objects
+        settled within 5 cm of the target), then every view's discoveries and the occupants of
+        :attr:`felt` (observations not from the views: see :meth:`_occupant_seen`) the views did
+        not show or showed clear of their target. Returns (found: objects
         unseen at the start of the episode and in ``before`` (default: unseen now) that are seen
         now, lost: objects not in ``before`` that are unseen now)."""
         privileged.drop_held(self.ctx)  # a failed carry: put it down where it is
@@ -515,13 +513,10 @@ class EpisodeRunner:
                 look(self.ctx)
                 wm = wm.with_object(oid, current=None, status="unseen")
         known = {x.object_id for x in wm.objects}
-        if oid is not None and ok:  # a moved occupant, or the carried object placed at last
-            self.felt = {k: v for k, v in self.felt.items() if oid not in (k, v[2])}
-        for e in felt:
-            self.felt[e.object_id] = (e, felt_at, oid)
-        seen = self._fused(mem.objects)
-        for e, at, _carried in self.felt.values():  # until moved: the next views show the same near face
-            seen = with_felt(seen, [e], at)
+        if oid is not None and ok:  # a moved occupant, or the carried object placed at its goal at last
+            self.felt = {k: v for k, v in self.felt.items() if k != oid and not (at_goal and v[2] == oid)}
+        # kept until then: the next views show the same near face
+        seen = with_felt(self._fused(mem.objects), [(e, at) for e, at, _carried in self.felt.values()])
         self.strangers.note(seen, known)
         others = [e for e in seen if e.object_id in known and (e.object_id != oid or not ok)]
         self.wm = not_done_while_missed(wm.with_observations(others, self.pose()), self.carries.missed_goal)

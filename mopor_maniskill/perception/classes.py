@@ -16,7 +16,7 @@ import numpy as np
 from mopor_maniskill.core.object_catalog import OBJECT_CATEGORIES
 from mopor_maniskill.core.receptacle_catalog import RECEPTACLE_CATEGORIES
 
-__all__ = ["BACKGROUND", "CLASS_NAMES", "N_CLASSES", "OBJECT_CLASSES", "RECEPTACLE_CLASSES",
+__all__ = ["BACKGROUND", "CLASS_NAMES", "FIRST_RECEPTACLE", "N_CLASSES", "OBJECT_CLASSES", "RECEPTACLE_CLASSES",
            "class_index", "class_kind", "instance_map", "label_map"]
 
 BACKGROUND = 0
@@ -25,9 +25,10 @@ RECEPTACLE_CLASSES: tuple[str, ...] = tuple(sorted(RECEPTACLE_CATEGORIES))
 CLASS_NAMES: tuple[str, ...] = ("background", *OBJECT_CLASSES, *RECEPTACLE_CLASSES)
 """Class ``k`` of the network's output: 0 background, then objects, then receptacles."""
 N_CLASSES = len(CLASS_NAMES)
-_FIRST_RECEPTACLE = 1 + len(OBJECT_CLASSES)
+FIRST_RECEPTACLE = 1 + len(OBJECT_CLASSES)
+"""The first receptacle class: classes 1 .. FIRST_RECEPTACLE - 1 are objects."""
 _INDEX = {("object", c): 1 + i for i, c in enumerate(OBJECT_CLASSES)} | \
-    {("receptacle", c): _FIRST_RECEPTACLE + i for i, c in enumerate(RECEPTACLE_CLASSES)}
+    {("receptacle", c): FIRST_RECEPTACLE + i for i, c in enumerate(RECEPTACLE_CLASSES)}
 
 
 def class_index(kind: str, category: str) -> int:
@@ -39,7 +40,7 @@ def class_kind(k: int) -> str:
     """'object', 'receptacle' or 'background' for class ``k``."""
     if k <= BACKGROUND or k >= N_CLASSES:
         return "background"
-    return "object" if k < _FIRST_RECEPTACLE else "receptacle"
+    return "object" if k < FIRST_RECEPTACLE else "receptacle"
 
 
 def _lut(segment_table: Mapping[int, object], value) -> np.ndarray:

@@ -18,7 +18,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from .classes import CLASS_NAMES, N_CLASSES, class_kind
+from .classes import CLASS_NAMES, FIRST_RECEPTACLE, N_CLASSES
 from .frames import CameraFrame
 
 __all__ = ["SHIPPED_WEIGHTS", "SegNet", "SegNetError", "Segmentation", "frame_input", "load_segnet", "read_segnet",
@@ -98,9 +98,6 @@ class Segmentation:
     logits: np.ndarray
 
 
-_FIRST_RECEPTACLE = next(k for k in range(N_CLASSES) if class_kind(k) == "receptacle")
-
-
 def segment(net: SegNet, frame: CameraFrame) -> Segmentation:
     """Classes of every pixel of ``frame`` (needs its RGB); sides must be multiples of 16. The
     head runs as one product over pixel rows, so every per-pixel reduction over the classes
@@ -118,7 +115,7 @@ def segment(net: SegNet, frame: CameraFrame) -> Segmentation:
                           net.head.weight.reshape(net.head.weight.shape[0], -1), net.head.bias)
         top, cls = logits.max(1, keepdim=True)
         e = torch.exp(logits - top)
-        per_kind = torch.stack([e[:, 0], e[:, 1:_FIRST_RECEPTACLE].sum(1), e[:, _FIRST_RECEPTACLE:].sum(1)], 1)
+        per_kind = torch.stack([e[:, 0], e[:, 1:FIRST_RECEPTACLE].sum(1), e[:, FIRST_RECEPTACLE:].sum(1)], 1)
         total = per_kind.sum(1)
         kconf, kind = (per_kind / total[:, None]).max(1)
         conf = 1.0 / total  # the top class's exp is 1

@@ -19,6 +19,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import torch
@@ -45,7 +46,7 @@ class TrainConfig:
     object_crops: float = 0.7
     """Share of the crops centred near an object pixel (of an object category of the frame
     drawn uniformly, so a small object is as likely a centre as a large one)."""
-    balance: str = "frame"
+    balance: Literal["frame", "dataset"] = "frame"
     """How an object crop's category is drawn: 'frame' (a frame with objects, then one of its
     categories) or 'dataset' (a category of the whole data, then a frame that shows it: every
     category is a centre equally often, however few frames show it)."""
@@ -65,6 +66,10 @@ class TrainConfig:
     """Write the weights this often while training."""
     init: str = ""
     """Weights file to start from (warm start; its width is used); '' trains from scratch."""
+
+    def __post_init__(self):
+        if self.balance not in ("frame", "dataset"):  # before the frames are loaded
+            raise ValueError(f"TrainConfig.balance must be 'frame' or 'dataset', got {self.balance!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -179,8 +184,6 @@ def train(data: Path | Sequence[Path], out: Path, config: TrainConfig = TrainCon
     frames = load_frames(folders)
     with_objects = np.flatnonzero([_IS_OBJECT[lab].any() for lab in frames.label])  # frame by frame: no N x H x W copy
     weights = torch.tensor(class_weights(frames.label, config.max_weight), dtype=torch.float32)
-    if config.balance not in ("frame", "dataset"):
-        raise ValueError(f"TrainConfig.balance must be 'frame' or 'dataset', got {config.balance!r}")
     by_category = frames_by_category(frames) if config.balance == "dataset" else None
     log(f"{len(frames)} frames ({len(with_objects)} with objects) from {', '.join(map(str, folders))}")
     net = read_segnet(config.init) if config.init else SegNet(config.width)

@@ -82,13 +82,11 @@ class _Track:
         self.box: Box3D | None = None  # fused box, cached until new points arrive
         self.rough: Box3D | None = None  # the box of (lo, hi), cached likewise
         self.grounds: Counter = Counter()  # simulator ids its detections grounded to, when seen
-        self.n_ungrounded = 0  # its detections that grounded to nothing
         self.grounded: tuple[str, str] | None = None  # the majority of ``grounds`` (id, room)
         self._rooms: dict[str, str] = {}
 
     def ground(self, g: tuple[str, str] | None) -> None:
         if g is None:
-            self.n_ungrounded += 1
             return
         self.grounds[g[0]] += 1
         self._rooms[g[0]] = g[1]
