@@ -153,6 +153,9 @@ class TrainArgs:
     balance: Literal["frame", "dataset"] = "frame"
     """How an object crop's category is drawn: 'frame' (among the frame's) or 'dataset' (among
     all the data's, then a frame showing it: rare categories as often as common ones)."""
+    kind_loss: float = 0.0
+    """Weight of a second loss term over the kinds (background / object / receptacle), which
+    prices an object read as the receptacle it stands on; 0: the class loss alone."""
 
 
 def _train(args: TrainArgs) -> int:
@@ -162,7 +165,8 @@ def _train(args: TrainArgs) -> int:
         for folder in args.data:
             make_data(DataArgs(out=folder))
     cfg = TrainConfig(minutes=args.minutes, batch=args.batch, crop=args.crop, lr=args.lr, width=args.width, seed=args.seed,
-                      threads=args.threads, init=str(args.init) if args.init is not None else "", balance=args.balance)
+                      threads=args.threads, init=str(args.init) if args.init is not None else "", balance=args.balance,
+                      kind_loss=args.kind_loss)
     train(args.data, args.out, cfg)
     return 0
 

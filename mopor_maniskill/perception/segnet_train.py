@@ -6,7 +6,12 @@ cover a fraction of a percent of the pixels; a marker 4-20 px; the category of t
 drawn uniformly among the frame's object categories), the rest anywhere; crops are
 flipped left-right at random and their brightness jittered. The loss is cross-entropy with
 class weights ``freq ** -0.5`` (normalised to a pixel mean of 1, capped at ``max_weight``), so
-small classes count without drowning the background. The learning rate follows a cosine over
+small classes count without drowning the background; with ``kind_loss`` > 0 a second
+cross-entropy over the three kinds (background / object / receptacle: the softmax summed over
+each kind's classes, the probability the learned mode forms instances from) is added with that
+weight, its kinds weighted ``freq ** -0.5`` alike. The class term alone lets an object read as
+the receptacle it stands on cost little more than one read as another object; the kind term
+prices that mistake on its own. The learning rate follows a cosine over
 the time budget; the weights are written every few minutes and at the end (float16 tensors). With
 ``balance='dataset'`` an object crop's category is drawn over the whole data, not per frame. Several data
 folders (e.g. one per asset tier) are pooled; ``init`` warm-starts from earlier weights.
@@ -28,9 +33,12 @@ from torch.nn import functional as F
 from .classes import CLASS_NAMES, N_CLASSES, class_kind
 from .segnet import DEPTH_SCALE_M, MAX_DEPTH_M, SegNet, read_segnet
 
-__all__ = ["Frames", "TrainConfig", "class_weights", "load_frames", "save_weights", "train"]
+__all__ = ["Frames", "TrainConfig", "class_weights", "kind_weights", "load_frames", "save_weights", "segmentation_loss",
+           "train"]
 
 _IS_OBJECT = np.array([class_kind(k) == "object" for k in range(N_CLASSES)])
+_KIND_OF = np.array([{"object": 1, "receptacle": 2}.get(class_kind(k), 0) for k in range(N_CLASSES)])
+"""Per class: its kind, 0 background, 1 object, 2 receptacle."""
 
 
 @dataclass(frozen=True)
@@ -66,10 +74,14 @@ class TrainConfig:
     """Write the weights this often while training."""
     init: str = ""
     """Weights file to start from (warm start; its width is used); '' trains from scratch."""
+    kind_loss: float = 0.0
+    """Weight of the kind cross-entropy term (0: the class term alone)."""
 
     def __post_init__(self):
         if self.balance not in ("frame", "dataset"):  # before the frames are loaded
             raise ValueError(f"TrainConfig.balance must be 'frame' or 'dataset', got {self.balance!r}")
+        if not self.kind_loss >= 0.0:
+            raise ValueError(f"TrainConfig.kind_loss must be >= 0, got {self.kind_loss!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -116,6 +128,31 @@ def class_weights(label: np.ndarray, max_weight: float) -> np.ndarray:
     w = np.where(freq > 0, 1.0 / np.sqrt(np.maximum(freq, 1e-12)), 0.0)
     w /= (w * freq).sum()
     return np.where(freq > 0, np.minimum(w, max_weight), max_weight)
+
+
+def kind_weights(label: np.ndarray) -> np.ndarray:
+    """Per kind (background, object, receptacle) loss weights ``freq ** -0.5``, pixel mean 1
+    (an absent kind gets the largest weight of the present ones)."""
+    counts = np.bincount(_KIND_OF[label.reshape(-1)], minlength=3).astype(np.float64)
+    freq = counts / counts.sum()
+    w = np.where(freq > 0, 1.0 / np.sqrt(np.maximum(freq, 1e-12)), 0.0)
+    w /= (w * freq).sum()
+    return np.where(freq > 0, w, w.max())
+
+
+def segmentation_loss(logits: torch.Tensor, y: torch.Tensor, class_w: torch.Tensor, kind_w: torch.Tensor | None = None,
+                      kind_loss: float = 0.0) -> torch.Tensor:
+    """The training loss of one batch (see :mod:`.segnet_train`): the weighted class
+    cross-entropy, plus ``kind_loss`` times the weighted cross-entropy of the per-kind summed
+    softmax against the pixels' kinds."""
+    if kind_loss <= 0.0:
+        return F.cross_entropy(logits, y, weight=class_w)
+    logp = F.log_softmax(logits, 1)
+    loss = F.nll_loss(logp, y, weight=class_w)
+    kinds = torch.from_numpy(_KIND_OF).to(y.device)
+    kind_logp = torch.stack([torch.logsumexp(logp[:, torch.from_numpy(np.flatnonzero(_KIND_OF == k))], 1)
+                             for k in range(3)], 1)
+    return loss + kind_loss * F.nll_loss(kind_logp, kinds[y], weight=kind_w)
 
 
 def frames_by_category(frames: Frames) -> dict[int, np.ndarray]:
@@ -184,6 +221,7 @@ def train(data: Path | Sequence[Path], out: Path, config: TrainConfig = TrainCon
     frames = load_frames(folders)
     with_objects = np.flatnonzero([_IS_OBJECT[lab].any() for lab in frames.label])  # frame by frame: no N x H x W copy
     weights = torch.tensor(class_weights(frames.label, config.max_weight), dtype=torch.float32)
+    kind_w = torch.tensor(kind_weights(frames.label), dtype=torch.float32)
     by_category = frames_by_category(frames) if config.balance == "dataset" else None
     log(f"{len(frames)} frames ({len(with_objects)} with objects) from {', '.join(map(str, folders))}")
     net = read_segnet(config.init) if config.init else SegNet(config.width)
@@ -204,7 +242,8 @@ def train(data: Path | Sequence[Path], out: Path, config: TrainConfig = TrainCon
         for g in opt.param_groups:
             g["lr"] = config.lr * (0.02 + 0.98 * 0.5 * (1 + math.cos(math.pi * el / budget_s)))
         x, y = _batch(frames, rng, n_crops, config.crop, config.object_crops, with_objects, by_category)
-        loss = F.cross_entropy(net(x.contiguous(memory_format=torch.channels_last)), y, weight=weights)
+        loss = segmentation_loss(net(x.contiguous(memory_format=torch.channels_last)), y, weights, kind_w,
+                                 config.kind_loss)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()

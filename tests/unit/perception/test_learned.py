@@ -387,3 +387,26 @@ def test_evaluation_scores_each_confidence_threshold_from_one_pass(tmp_path, wei
     assert set(pooled) == {0.0, 0.99} and pooled[0.0]["instances"] == pooled[0.99]["instances"] == 3
     assert pooled[0.99]["predicted"] <= pooled[0.0]["predicted"]  # a stricter threshold predicts less
     assert (tmp_path / "e.csv").read_text().count("ALL objects") == 2
+
+
+def test_kind_loss_prices_an_object_read_as_the_receptacle_under_it_above_one_read_as_another_object():
+    from mopor_maniskill.perception.classes import N_CLASSES
+    from mopor_maniskill.perception.segnet_train import kind_weights, segmentation_loss
+
+    y = torch.full((1, 1, 1), APPLE, dtype=torch.int64)
+    as_mug, as_table = torch.zeros(1, N_CLASSES, 1, 1), torch.zeros(1, N_CLASSES, 1, 1)
+    as_mug[0, class_index("object", "mug")] = 8.0
+    as_table[0, class_index("receptacle", "dining_table")] = 8.0
+    w = torch.ones(N_CLASSES)
+    kw = torch.ones(3)
+    # the class term alone: the same price for both mistakes
+    assert torch.isclose(segmentation_loss(as_mug, y, w), segmentation_loss(as_table, y, w))
+    assert segmentation_loss(as_table, y, w, kw, 1.0) > segmentation_loss(as_mug, y, w, kw, 1.0) + 3.0
+    label = np.zeros((100,), np.uint8)
+    label[:2] = APPLE
+    label[2:30] = class_index("receptacle", "dining_table")
+    kwt = kind_weights(label)
+    assert kwt[1] > kwt[2] > kwt[0] and np.isclose((kwt * np.array([0.7, 0.02, 0.28])).sum(), 1.0)
+    with pytest.raises(ValueError, match="kind_loss"):
+        from mopor_maniskill.perception.segnet_train import TrainConfig
+        TrainConfig(kind_loss=-1.0)
