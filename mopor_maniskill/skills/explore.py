@@ -223,6 +223,27 @@ def _drawer_surface(rec, surface) -> bool:
     return surface.joint is not None and any(j.name == surface.joint and j.kind == "prismatic" for j in rec.joints)
 
 
+def _close_from_front(ctx: SkillContext, rec, group: tuple[str, ...], tries: int = 2) -> list[SkillResult]:
+    """Back to the stand in front of ``rec`` and close ``group``. The way there is planned round
+    the open door panels: driven through a panel, the base stopped against it inside the door's
+    swing, and the door then stalled against the base, stood open and walled the base in (a
+    sideboard of multi-40-fo seed 3232 episode 4: every later drive fell short, 12 objects
+    unseen). Where the base stands inside the panels' drawn-in swing (no path out on that map)
+    the drive goes on the plain map, as it did before. A close that stalls is tried once more
+    from the stand."""
+    out: list[SkillResult] = []
+    for _ in range(tries):
+        drawn = doors_drawn_in(ctx, rec.id)
+        nav = navigate(ctx, rec.id, distance_m=open_stand_distance(rec), geodesics=drawn)
+        if drawn is not None and nav.status is SkillStatus.NAV_NO_PATH:
+            nav = navigate(ctx, rec.id, distance_m=open_stand_distance(rec))
+        out.append(nav)
+        out.append(close_receptacle(ctx, rec.id, joint=group))
+        if out[-1].status is not SkillStatus.JOINT_STALLED:
+            break
+    return out
+
+
 def explore(ctx: SkillContext, spin_headings: int = 8, open_containers: bool = True,
             close_view_m: float = 0.35, coverage: CoverageConfig | None = DEFAULT_COVERAGE) -> ExplorationReport:
     """Explore the env's current scene (normally reset to the goal phase). ``coverage``: a
@@ -293,8 +314,7 @@ def explore(ctx: SkillContext, spin_headings: int = 8, open_containers: bool = T
                 results.extend(look_into(ctx, rec, group, stop=seen_all(rec, shown)))
                 if any(j.name in group and j.kind == "revolute" for j in rec.joints):
                     complete(rec, inside, doors_drawn_in(ctx, rec.id))
-                results.append(navigate(ctx, rec.id, distance_m=open_stand_distance(rec)))
-                results.append(close_receptacle(ctx, rec.id, joint=group))
+                results.extend(_close_from_front(ctx, rec, group))
             results.extend(_optional_looks(ctx, top_corner_stands(rec), max_snap_m=0.3, stop=seen_all(rec, open_tops)))
             complete(rec, open_tops)
     finally:

@@ -65,8 +65,12 @@ class CoverageConfig:
     min_gain_points: int = 1
     """A look is planned only when it is predicted to cover at least this many sample points..."""
     min_gain_fraction: float = 0.1
-    """... and this share of the points still uncovered for its probe (a look that shows 3 of 86
-    uncovered spots is not worth a detour; the next probe's far stands may show the rest)."""
+    """... and, for every probe but the last, this share of the points still uncovered for its
+    probe (a look that shows 3 of 86 uncovered spots is not worth a detour; the next probe's far
+    stands may show the rest). The last probe has no next one: any look it is predicted to
+    cover :attr:`min_gain_points` from is taken, within :attr:`max_looks` (a pitcher in the
+    middle of a cabinet's bottom shelf, under the shelf above, showed from one far stand only,
+    which covered 3 of the 76 spots still open)."""
     detour_weight_m: float = 2.0
     """A look's score is its newly covered points divided by ``1 + metres / detour_weight_m``."""
 
@@ -137,6 +141,8 @@ class CoveragePlanner:
         """(stand, face, map) of the reachable candidate stand (not near one ``used``) whose look is
         predicted to cover the most of ``pts`` for ``probe`` per metre of detour, or None."""
         config = self.config
+        last = probe == config.probe_sizes[-1]
+        min_gain = config.min_gain_points if last else max(config.min_gain_points, config.min_gain_fraction * len(pts))
         occ = self.occluders(rec, objects)
         face = (float(pts[:, 0].mean()), float(pts[:, 1].mean()))
         p = motion.base_pose(self.ctx.env)
@@ -157,7 +163,7 @@ class CoveragePlanner:
                 continue
             rho = np.linalg.norm(rays[seen], axis=1)
             gain = int(np.sum(object_pixels(fxfy / rho ** 2, rays[seen, 2] / rho, probe) >= config.min_pixels))
-            if gain < max(config.min_gain_points, config.min_gain_fraction * len(pts)):
+            if gain < min_gain:
                 continue
             metres = float(geo.distance(here, app.xy))
             if not math.isfinite(metres):

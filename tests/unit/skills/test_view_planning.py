@@ -75,3 +75,35 @@ def test_bad_coverage_config_is_refused():
         CoverageConfig(probe_sizes=((0.05, 0.0, 0.04),))
     with pytest.raises(ValueError, match="max_looks"):
         CoverageConfig(max_looks=-1)
+
+
+def test_the_last_probe_takes_a_look_that_covers_a_few_spots_where_a_smaller_probe_waits_for_a_better_one(monkeypatch):
+    """Under a cabinet's upper shelf only a far stand shows the bottom shelf, and only 3 of its
+    76 open spots: a pitcher stood there (multi-20-fo seed 1717 episode 0)."""
+    from types import SimpleNamespace
+
+    import mopor_maniskill.skills.view_planning as vp
+
+    _spec, art, _flat = _articulated_and_open()
+    cfg = CoverageConfig()
+    planner = vp.CoveragePlanner(SimpleNamespace(env=None, spec=None), coverage=None, config=cfg)
+    monkeypatch.setattr(vp.motion, "base_pose", lambda env: (0.0, 0.0, 0.0))
+    monkeypatch.setattr(planner, "occluders", lambda rec, objects: np.zeros((0, 6)))
+
+    def in_view(pts, pose, occ, vis):  # every stand shows the same 3 spots, 1 m away, level
+        seen = np.zeros(len(pts), dtype=bool)
+        seen[:3] = True
+        rays = np.tile([1.0, 0.0, 0.0], (len(pts), 1))
+        return seen, rays
+
+    monkeypatch.setattr(vp, "points_in_view", in_view)
+    geo = SimpleNamespace(approach=lambda xy, max_snap_m=0.15: SimpleNamespace(ok=True, xy=xy),
+                          distance=lambda a, b: 1.0)
+    pts = np.zeros((76, 3))
+    fxfy = 1e4  # every seen spot at plenty of pixels for either probe
+    small, large = cfg.probe_sizes[0], cfg.probe_sizes[-1]
+    vis = vp.VisibilityConfig(width=128, height=128)
+    assert planner._best_stand(art, pts, small, (), [geo], [], vis, fxfy) is None
+    plan = planner._best_stand(art, pts, large, (), [geo], [], vis, fxfy)
+    assert plan is not None and plan[2] is geo
+    assert planner._best_stand(art, pts[:20], small, (), [geo], [], vis, fxfy) is not None  # 3 of 20: enough
