@@ -114,7 +114,7 @@ def segment(net: SegNet, frame: CameraFrame) -> Segmentation:
         logits = F.linear(f.permute(1, 2, 0).reshape(h * w, f.shape[0]),
                           net.head.weight.reshape(net.head.weight.shape[0], -1), net.head.bias)
         top, cls = logits.max(1, keepdim=True)
-        e = torch.exp(logits - top)
+        e = (logits - top).exp_()  # in place: out of place, a fresh 7 MB buffer a frame took 4x as long
         per_kind = torch.stack([e[:, 0], e[:, 1:FIRST_RECEPTACLE].sum(1), e[:, FIRST_RECEPTACLE:].sum(1)], 1)
         total = per_kind.sum(1)
         kconf, kind = (per_kind / total[:, None]).max(1)
