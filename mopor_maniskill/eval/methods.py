@@ -104,8 +104,8 @@ register(Method("ours-gt", "gt", "uodm-belief", "dsg-cql", "ours with ground-tru
 register(Method("ours-learned", "learned", "uodm-belief", "dsg-cql",
                 "ours with labels and instances from the learned segmenter (no simulator segmentation)"))
 register(Method("ours-rs", "rgbd", "random-a1", "dsg-cql", "ours with uniformly random receptacle search"))
-register(Method("ours-ge", "rgbd", "coverage", "dsg-cql",
-                "ours with coverage exploration instead of UODM; never opens a receptacle"))
+register(Method("ours-ge", "rgbd", "frontier", "dsg-cql",
+                "ours with frontier exploration instead of UODM, interleaved with rearranging; never opens a receptacle"))
 register(Method("ours-prior", "rgbd", "prior-belief", "dsg-cql",
                 "ours with UODM replaced by the object-blind receptacle prior (Housekeep train means)"))
 register(Method("ours-hp", "rgbd", "uodm-belief", "hp", "ours with the greedy planner (agent->object + object->goal)"))

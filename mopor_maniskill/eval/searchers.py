@@ -16,8 +16,11 @@ may take over the step while it explores (the coverage baseline), and executes a
   :data:`OURS_V0`, :data:`OURS_RS_V0`): ``uodm`` (UODM's top-ranked receptacle first, wherever
   it is), ``prior`` and ``random``; a search runs its looks to the end and the receptacle
   searched leaves every candidate list;
+- ``frontier`` (``ours-ge``): frontier exploration of the current state on the agent's own map,
+  interleaved with rearrangement, never opening anything (the paper's Ours-GE; :mod:`.frontier`);
 - ``coverage``: before any rearranging, a greedy tour of viewpoints (room centres, then a point
-  in front of every receptacle), looking around at each, never opening anything (Ours-GE);
+  in front of every receptacle), looking around at each, never opening anything (Ours-GE until
+  the frontier exploration; much stronger than the paper's, being aimed at the receptacles);
 - ``oracle``: full knowledge: every object's current pose and every goal is known from the
   start, so nothing is ever searched.
 
@@ -47,6 +50,7 @@ from mopor_maniskill.core.world_model import SkillResult
 from mopor_maniskill.skills.scene import stand_candidates
 from mopor_maniskill.skills.search import look_around, search_receptacle
 
+from .frontier import FrontierSearch
 from .methods import Method, MethodError, load_object
 
 __all__ = [
@@ -539,6 +543,7 @@ _SEARCHERS: dict[str, Callable[[], SearchStrategy]] = {
     "uodm": partial(UODMSearch, order="rank", algorithm1=False),
     "random": partial(RandomSearch, algorithm1=False),
     "prior": partial(PriorSearch, order="rank", algorithm1=False),  # as uodm
+    "frontier": FrontierSearch,
     "coverage": CoverageSearch,
     "oracle": FullKnowledge,
 }
@@ -574,3 +579,6 @@ OURS_V0 = Method("ours-v0", "rgbd", "uodm", "dsg-cql",
                  "ours as results/table1-seed53 ran it: UODM's top rank first, looks to the end, no belief")
 OURS_RS_V0 = Method("ours-rs-v0", "rgbd", "random", "dsg-cql",
                     "ours-rs as results/table1-seed53 ran it: a random order, looks to the end, no belief")
+OURS_GE_TOUR = Method("ours-ge-tour", "rgbd", "coverage", "dsg-cql",
+                      "ours-ge before the frontier exploration: a tour of room centres and a stand in front of "
+                      "every receptacle, before any rearranging; never opens a receptacle")

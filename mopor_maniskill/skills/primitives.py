@@ -124,6 +124,9 @@ class SkillContext:
         self.coverage = None
         """A :class:`~mopor_maniskill.skills.coverage.SurfaceCoverage` fed every processed view
         (the runner sets one for the current state), or None."""
+        self.view_listeners: list = []
+        """Further consumers of every processed view (each has ``add_view(frame)``), e.g. a
+        search strategy's explored-area map."""
 
     @property
     def kinematic(self) -> bool:
@@ -152,6 +155,8 @@ class SkillContext:
             seen = detected_ids(frame, table, self.watch.min_pixels)  # the watch: gt, no noise
             if self.coverage is not None:
                 self.coverage.add_view(frame)
+            for listener in self.view_listeners:
+                listener.add_view(frame)
             return ({iid for kind, iid in seen if kind == "object"},
                     {iid for kind, iid in seen if kind == "receptacle"})
         finally:

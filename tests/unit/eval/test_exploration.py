@@ -1,4 +1,4 @@
-"""``ours-ge``: coverage exploration comes before rearrangement, as a greedy tour."""
+"""The coverage tour (`...:OURS_GE_TOUR`, `ours-ge` before the frontier exploration): exploration before rearrangement, as a greedy tour."""
 
 from __future__ import annotations
 
