@@ -97,17 +97,17 @@ def method_names() -> list[str]:
     return list(_REGISTRY)
 
 
-register(Method("ours", "rgbd", "uodm-belief", "dsg-cql",
-                "the paper's planner: rgbd perception, UODM's belief per unseen object searched by the index rule, "
-                "CEM buffers, DSG-CQL"))
+register(Method("ours", "learned", "uodm-belief", "dsg-cql",
+                "the paper's planner: learned perception (labels and instances from our RGB-D segmenter), UODM's belief "
+                "per unseen object searched by the index rule, CEM buffers, DSG-CQL"))
 register(Method("ours-gt", "gt", "uodm-belief", "dsg-cql", "ours with ground-truth perception"))
-register(Method("ours-learned", "learned", "uodm-belief", "dsg-cql",
-                "ours with labels and instances from the learned segmenter (no simulator segmentation)"))
-register(Method("ours-rs", "rgbd", "random-a1", "dsg-cql", "ours with uniformly random receptacle search"))
-register(Method("ours-ge", "rgbd", "frontier", "dsg-cql",
+register(Method("ours-rgbd", "rgbd", "uodm-belief", "dsg-cql",
+                "ours with the simulator's segmentation labels (boxes from depth): ours before the learned detector"))
+register(Method("ours-rs", "learned", "random-a1", "dsg-cql", "ours with uniformly random receptacle search"))
+register(Method("ours-ge", "learned", "frontier", "dsg-cql",
                 "ours with frontier exploration instead of UODM, interleaved with rearranging; never opens a receptacle"))
-register(Method("ours-prior", "rgbd", "prior-belief", "dsg-cql",
+register(Method("ours-prior", "learned", "prior-belief", "dsg-cql",
                 "ours with UODM replaced by the object-blind receptacle prior (Housekeep train means)"))
-register(Method("ours-hp", "rgbd", "uodm-belief", "hp", "ours with the greedy planner (agent->object + object->goal)"))
+register(Method("ours-hp", "learned", "uodm-belief", "hp", "ours with the greedy planner (agent->object + object->goal)"))
 register(Method("oracle", "gt", "oracle", "oracle",
                 "full knowledge of every object; the optimal order, executed by the same skills"))

@@ -8,7 +8,7 @@ may take over the step while it explores (the coverage baseline), and executes a
 - with Algorithm 1 in full (lines 18-19: a search ends at the first view that shows the object;
   24: a receptacle seen empty leaves that object's candidates) and a belief per unseen object
   (prior from the scorer, Bayes after every view): ``uodm-belief`` (``ours``, ``ours-gt``,
-  ``ours-hp``, ``ours-learned``: the index rule, the receptacle with the most expected unseen
+  ``ours-hp``, ``ours-rgbd``: the index rule, the receptacle with the most expected unseen
   objects per metre of travel), ``prior-belief`` (``ours-prior``: the same with the object-blind
   receptacle prior's scores), ``random-a1`` (``ours-rs``: one uniformly random receptacle order
   per object), ``uodm-index-node`` and ``uodm-rank`` (UODM's top rank first);

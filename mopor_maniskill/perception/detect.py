@@ -337,7 +337,7 @@ def kind_classes(kinds: np.ndarray, scores: np.ndarray, confidence: np.ndarray, 
     the most probable class of that kind; 0 elsewhere. An object the network is unsure of
     between categories keeps its pixels: by class confidence they fall below the threshold and
     the rest scatter into fragments under ``min_pixels`` (on held-out primitive frames one
-    detection covers 97.5% of the object instances of 20 px or more this way, 94.3% by class:
+    detection covers 97.5% of the object instances of 20 px or more this way, 94.5% by class:
     ``benchmarks/instance_coverage.py``).
     ``scores``: per row-major pixel, a score per class that orders the classes as their
     probabilities do (the logits or the softmax)."""
