@@ -1,6 +1,6 @@
 """Wall seconds of one evaluation episode, and where they go.
 
-Runs a method (default ``ours``: rgbd perception, UODM, CEM buffers, DSG-CQL) on benchmark
+Runs a method (default ``ours``: the learned detector, UODM, CEM buffers, DSG-CQL) on benchmark
 episodes in this process, one torch thread, and prints per episode the wall seconds and a
 profile: exclusive seconds per (phase, section), so the rows add up to the wall time, plus
 counts (control steps and physics substeps, rendered views, perceived views, decisions) and the
@@ -14,6 +14,8 @@ own Python (navigate, open/close, pick, place, look) and ``other``.
     .venv/bin/python benchmarks/episode_speed.py --against /path/to/old/checkout   # ratios old/new
     .venv/bin/python benchmarks/episode_speed.py --navigation physical kinematic --against OLD
     .venv/bin/python benchmarks/episode_speed.py --splits multi-10-po --asset-tiers primitive real   # real / primitive
+    .venv/bin/python benchmarks/episode_speed.py --method ours-rgbd --against-method ours --against OLD
+        # like for like against a checkout whose ``ours`` perceived with the simulator's labels
 
 ``--against DIR`` runs this same script with ``DIR``'s code (``DIR/.venv/bin/python``, whose
 editable install imports ``DIR``; a git worktree of an old commit does) episode by episode, alternating with this checkout, so both see
@@ -245,11 +247,12 @@ def setup(method: str) -> dict:
 class Side:
     """One checkout served in a subprocess."""
 
-    def __init__(self, name: str, root: str, args, navigation: str = "physical", asset_tier: str = "primitive"):
+    def __init__(self, name: str, root: str, args, navigation: str = "physical", asset_tier: str = "primitive",
+                 method: str = ""):
         py = os.path.join(root, ".venv", "bin", "python")
         self.name = name
         tier = [] if asset_tier == "primitive" else ["--asset-tiers", asset_tier]  # an old script has no such flag
-        self.p = subprocess.Popen([py, os.path.abspath(__file__), "--serve", "--method", args.method,
+        self.p = subprocess.Popen([py, os.path.abspath(__file__), "--serve", "--method", method or args.method,
                                    "--camera", str(args.camera), "--navigation", navigation, *tier], cwd=root,
                                   text=True, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
         hello = json.loads(self.p.stdout.readline())
@@ -291,6 +294,8 @@ def main() -> None:
                     help="this checkout's asset tier(s), one process each per navigation mode; with both, "
                          "real/primitive ratios are printed")
     ap.add_argument("--against", default="", help="an old checkout (with .venv) to measure against")
+    ap.add_argument("--against-method", default="", help="the old checkout's method (default: --method); e.g. "
+                    "'ours' of a checkout from before the learned detector against this one's 'ours-rgbd'")
     ap.add_argument("--json", default="", help="also write every result here")
     ap.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -303,7 +308,7 @@ def main() -> None:
     sides = [Side(f"new {nav}" + (f" {tier}" if len(tiers) > 1 or tier != "primitive" else ""), here, a, nav, tier)
              for nav in a.navigation for tier in tiers]
     if a.against:
-        sides.append(Side("old", os.path.abspath(a.against), a))
+        sides.append(Side("old", os.path.abspath(a.against), a, method=a.against_method))
     print(f"method={a.method} seed={a.seed} camera={a.camera} torch_threads=1; warm-up (renderer, UODM: once per "
           "process, not in the episodes): " + ", ".join(f"{s.name} {s.warm_up_s:.1f} s" for s in sides))
     results = []
