@@ -123,6 +123,16 @@ def open_for(run: SkillRun, rid: str, sid: str, sought) -> tuple[str, ...]:
     return joints
 
 
+def found_open(ctx: SkillContext, where: tuple[str, str]) -> tuple[str, ...]:
+    """The joints of the enclosure ``where`` (receptacle, surface) when it stands open already
+    (an earlier carry that failed could not shut it), else (). The carry closes these too: a door
+    left open stays open through every later carry that finds it open, and it walls in the drives
+    that come after (the base stuck against a fridge's door for four steps, multi-10-fo seed 6363
+    episode 5, every method)."""
+    joints = enclosure_joints(ctx.spec, *where)
+    return tuple(joints) if joints and is_enclosure_open(ctx.env, *where) else ()
+
+
 def approach_pick(ctx: SkillContext, oid: str, src: tuple[str, str] | None, sought) -> SkillResult:
     """Drive to where ``oid`` can be picked. Behind open doors the stand is chosen and the drive
     planned round the doors' swing, as for a place (:func:`navigate_to_place`): a base driven
@@ -146,6 +156,8 @@ def carry(run: SkillRun, oid: str, dst: tuple[str, str], target_fn, yaw: float) 
     sought = (oid,)
     src = support_of(ctx.env, oid)
     opened = open_for(run, *src, sought) if src is not None else ()
+    if src is not None and not opened and is_enclosure_open(ctx.env, *src):
+        opened = found_open(ctx, src)
     run.do(approach_pick(ctx, oid, src, sought))
     if src is not None and not is_enclosure_open(ctx.env, *src):
         # the approach nudged the door (opened now or found open): open it again from a stand
@@ -158,7 +170,7 @@ def carry(run: SkillRun, oid: str, dst: tuple[str, str], target_fn, yaw: float) 
         # back off so the closing door or drawer clears the carried object
         run.do(navigate(ctx, src[0], sought=sought, distance_m=open_stand_distance(ctx.spec.receptacle(src[0]), True)))
         run.do(close_receptacle(ctx, src[0], joint=opened))
-    opened = open_for(run, *dst, sought)
+    opened = open_for(run, *dst, sought) or found_open(ctx, dst)
     try:
         target = np.asarray(target_fn(), dtype=float)
         run.do(navigate_to_place(ctx, dst, target))

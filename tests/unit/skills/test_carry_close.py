@@ -95,13 +95,19 @@ def test_a_stalled_close_after_a_failed_place_reports_the_place(fake_skills):
     assert state.calls.count("close") == 1
 
 
-def test_a_failed_place_closes_nothing_it_did_not_open(fake_skills, monkeypatch):
+def test_a_failed_place_closes_the_door_it_found_open_and_nothing_on_an_open_surface(fake_skills, monkeypatch):
     state, run = fake_skills
     monkeypatch.setattr(carry, "open_for", lambda run, rid, sid, sought: ())  # found open (or never shut)
+    monkeypatch.setattr(carry, "enclosure_joints", lambda spec, rid, sid: ())  # an open surface
     state.place_ok = False
     with pytest.raises(carry.CarryFailed, match="fell off"):
         _carry(run)
     assert "close" not in state.calls
+    monkeypatch.setattr(carry, "enclosure_joints", lambda spec, rid, sid: ("door_0_joint",))  # a door left open
+    state.calls.clear()
+    with pytest.raises(carry.CarryFailed, match="fell off"):
+        _carry(run)
+    assert state.calls[-3:] == ["place", "navigate", "close"]
 
 
 # ------------------------------------------------------------------ stash after a failed carry
@@ -145,3 +151,16 @@ def test_stash_says_none_when_it_cannot_put_it_down(stash_skills, what):
         state.place_ok = False
     assert carry.stash(run, "pillow_0", (7.7, 4.3)) is None
     assert ("place" in [c[0] for c in state.calls]) == (what == "place")
+
+
+def test_a_destination_found_open_is_closed_after_the_place_too(fake_skills, monkeypatch):
+    """A door an earlier failed carry left open is shut by the next carry that finds it open (left
+    open, it walled the base in at a fridge: multi-10-fo seed 6363 episode 5)."""
+    state, run = fake_skills
+    monkeypatch.setattr(carry, "open_for", lambda run, rid, sid, sought: ())  # nothing to open: it stands open
+    monkeypatch.setattr(carry, "enclosure_joints", lambda spec, rid, sid: ("door_0_joint",))
+    assert _carry(run) == ""
+    assert state.calls[-3:] == ["place", "navigate", "close"]
+    monkeypatch.setattr(carry, "enclosure_joints", lambda spec, rid, sid: ())  # an open surface: nothing to close
+    state.calls.clear()
+    assert _carry(run) == "" and "close" not in state.calls
