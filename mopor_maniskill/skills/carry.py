@@ -155,9 +155,7 @@ def carry(run: SkillRun, oid: str, dst: tuple[str, str], target_fn, yaw: float) 
     ctx = run.ctx
     sought = (oid,)
     src = support_of(ctx.env, oid)
-    opened = open_for(run, *src, sought) if src is not None else ()
-    if src is not None and not opened and is_enclosure_open(ctx.env, *src):
-        opened = found_open(ctx, src)
+    opened = (open_for(run, *src, sought) or found_open(ctx, src)) if src is not None else ()
     run.do(approach_pick(ctx, oid, src, sought))
     if src is not None and not is_enclosure_open(ctx.env, *src):
         # the approach nudged the door (opened now or found open): open it again from a stand
