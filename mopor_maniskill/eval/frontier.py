@@ -167,14 +167,12 @@ class FrontierSearch:
         self.looks = 0
         self._target: tuple[float, float] | None = None
         self._target_views = -1  # the area's view count when the target was chosen
-        self._ctx = None
 
     # -------------------------------------------------------------- the explored area
     def start(self, episode) -> None:
         self.area = ExploredArea(episode.geodesics.grid, self.config)
         ctx = episode.ctx
         ctx.view_listeners.append(self.area)
-        self._ctx = ctx
         if ctx.last_obs is not None:  # the first view, taken before the strategy started
             self.area.add_view(CameraFrame.from_obs(ctx.last_obs))
 

@@ -30,15 +30,13 @@ import numpy as np
 import torch
 from torch.nn import functional as F
 
-from .classes import CLASS_NAMES, N_CLASSES, class_kind
+from .classes import CLASS_NAMES, FIRST_RECEPTACLE, N_CLASSES, class_kind
 from .segnet import DEPTH_SCALE_M, MAX_DEPTH_M, SegNet, read_segnet
 
 __all__ = ["Frames", "TrainConfig", "class_weights", "kind_weights", "load_frames", "save_weights", "segmentation_loss",
            "train"]
 
 _IS_OBJECT = np.array([class_kind(k) == "object" for k in range(N_CLASSES)])
-_KIND_OF = np.array([{"object": 1, "receptacle": 2}.get(class_kind(k), 0) for k in range(N_CLASSES)])
-"""Per class: its kind, 0 background, 1 object, 2 receptacle."""
 
 
 @dataclass(frozen=True)
@@ -133,7 +131,8 @@ def class_weights(label: np.ndarray, max_weight: float) -> np.ndarray:
 def kind_weights(label: np.ndarray) -> np.ndarray:
     """Per kind (background, object, receptacle) loss weights ``freq ** -0.5``, pixel mean 1
     (an absent kind gets the largest weight of the present ones)."""
-    counts = np.bincount(_KIND_OF[label.reshape(-1)], minlength=3).astype(np.float64)
+    lab = label.reshape(-1)
+    counts = np.bincount((lab >= 1).astype(np.int64) + (lab >= FIRST_RECEPTACLE), minlength=3).astype(np.float64)
     freq = counts / counts.sum()
     w = np.where(freq > 0, 1.0 / np.sqrt(np.maximum(freq, 1e-12)), 0.0)
     w /= (w * freq).sum()
@@ -149,10 +148,11 @@ def segmentation_loss(logits: torch.Tensor, y: torch.Tensor, class_w: torch.Tens
         return F.cross_entropy(logits, y, weight=class_w)
     logp = F.log_softmax(logits, 1)
     loss = F.nll_loss(logp, y, weight=class_w)
-    kinds = torch.from_numpy(_KIND_OF).to(y.device)
-    kind_logp = torch.stack([torch.logsumexp(logp[:, torch.from_numpy(np.flatnonzero(_KIND_OF == k))], 1)
-                             for k in range(3)], 1)
-    return loss + kind_loss * F.nll_loss(kind_logp, kinds[y], weight=kind_w)
+    # the classes are background, then the objects, then the receptacles (perception.classes)
+    kind_logp = torch.stack([logp[:, 0], torch.logsumexp(logp[:, 1:FIRST_RECEPTACLE], 1),
+                             torch.logsumexp(logp[:, FIRST_RECEPTACLE:], 1)], 1)
+    kinds = (y >= 1).long() + (y >= FIRST_RECEPTACLE).long()
+    return loss + kind_loss * F.nll_loss(kind_logp, kinds, weight=kind_w)
 
 
 def frames_by_category(frames: Frames) -> dict[int, np.ndarray]:
