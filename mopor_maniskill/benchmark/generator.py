@@ -33,6 +33,7 @@ from ..core.visibility import (
     VisibilityConfig,
     _project,
     _rays_blocked,
+    object_box,
     object_visibility,
     open_view_pixels,
     scene_boxes,
@@ -41,7 +42,7 @@ from .splits import SplitConfig, get_split
 
 __all__ = ["GenerationError", "GeneratorConfig", "check_request", "episode_seed", "generate_episode"]
 
-GENERATOR_VERSION = "mopor-gen/4"
+GENERATOR_VERSION = "mopor-gen/5"
 EYE_LEVEL_MARGIN_M = 0.15
 """Open surfaces higher than the camera minus this are never used for placements."""
 STAND_MARGIN_M = 0.25
@@ -594,7 +595,31 @@ class _Attempt:
         if (t.n_visible, t.n_po, t.n_fo, t.n_swap_pairs, t.n_blocked) != (
                 sp.n_visible, sp.n_po, sp.n_fo, sp.n_swap_pairs, sp.n_blocked):
             raise GenerationError(f"counts came out {t}, not the split's")
+        for o in final.objects:
+            for phase in ("goal", "current"):
+                if not self._findable_among(final, o, phase):
+                    raise GenerationError(f"the {phase} place of {o.id} is hidden behind other objects")
         return final
+
+    def _findable_among(self, spec: EpisodeSpec, o: ObjectSpec, phase: str) -> bool:
+        """:meth:`_findable` with the other objects on the same receptacle (in ``phase``) as
+        occluders: a place checked alone can end up behind objects placed after it (a cup at the
+        back of a cabinet's bottom shelf behind two boxes), which no look into the opened
+        receptacle shows."""
+        pl = getattr(o, phase)
+        rec = spec.receptacle(pl.receptacle_id)
+        sf = rec.surface(pl.surface_id)
+        if not (sf.enclosed and sf.link == "body"):
+            return True
+        others = [object_box(x, getattr(x, phase)) for x in spec.objects
+                  if x.id != o.id and getattr(x, phase).receptacle_id == rec.id
+                  and rec.surface(getattr(x, phase).surface_id).link == "body"]
+        if not others:
+            return True
+        if rec.id not in self._static_opened:
+            self._static_opened[rec.id] = scene_boxes(self._stub_spec(()), opened=rec.id)
+        occ = np.concatenate([self._static_opened[rec.id], np.array(others).reshape(-1, 6)])
+        return open_view_pixels(rec, pl.position, o.size, occ, cfg=self.vis_cfg) >= self.cfg.findable_px
 
     @staticmethod
     def _occluders(spec: EpisodeSpec, targets, fixed, start) -> set[int]:

@@ -127,3 +127,38 @@ def test_unseen_objects_sit_where_commonsense_puts_them():
             plausible += key in dict(cat.misplaced) or key in dict(cat.tidy)
     assert total == 24
     assert plausible / total >= 0.6, f"only {plausible}/{total} unseen objects in plausible places"
+
+
+def test_a_place_behind_doors_hidden_by_other_objects_is_refused():
+    # seed 3434 multi-40-fo episodes 0 and 3 (before the rule): a cup and a screwdriver at the
+    # back of kitchen cabinets' bottom shelves, behind objects placed after them; no look into
+    # the opened cabinet showed them, so no exploring agent could complete the episode
+    import dataclasses
+    import math
+
+    from mopor_maniskill.benchmark.generator import GeneratorConfig, _Attempt, episode_seed
+    from mopor_maniskill.core.episode import Placement
+
+    spec = generate_episode("multi-10-fo", 11, 0)
+    cfg = GeneratorConfig()
+    attempt = int(spec.generator["attempt"])
+    layout_seed = episode_seed("multi-10-fo|layout", 11, 0, attempt // cfg.attempts_per_layout)
+    att = _Attempt(get_split("multi-10-fo"), spec.seed, cfg, layout_seed=layout_seed)
+    inside = [o for o in spec.objects
+              if spec.receptacle(o.current.receptacle_id).surface(o.current.surface_id).enclosed
+              and spec.receptacle(o.current.receptacle_id).surface(o.current.surface_id).link == "body"]
+    assert inside, "the fixture episode has an object behind doors"
+    target = inside[0]
+    assert all(att._findable_among(spec, o, ph) for o in spec.objects for ph in ("goal", "current"))
+
+    rec = spec.receptacle(target.current.receptacle_id)
+    yaw = rec.pose.yaw
+    x, y, z = target.current.position
+    front = (x + 0.12 * math.sin(yaw), y - 0.12 * math.cos(yaw), z)  # toward the doors (local -y)
+    wall = max(target.size) * 3
+    other = next(o for o in spec.objects if o.id != target.id)
+    blocker = dataclasses.replace(other, size=(wall, 0.04, wall),
+                                  current=Placement(rec.id, target.current.surface_id, front, yaw))
+    hidden = dataclasses.replace(spec, objects=tuple(blocker if o.id == other.id else o for o in spec.objects))
+    assert not att._findable_among(hidden, target, "current")
+    assert att._findable_among(hidden, target, "goal")
