@@ -279,10 +279,13 @@ class ReceptacleSearch(ABC):
         stop = None
         if self.algorithm1:
             memory = episode.current_perceiver.memory
+            # the second chance (every candidate was seen empty, see candidates) looks for real:
+            # stopping on line 24 there would end each of its searches at the first view
+            empty_stop = self.stop_when_seen_empty and not self.seen_empty(episode, action.object_id, rid)
 
             def stop() -> bool:  # lines 18-19: the object is seen; line 24: or it cannot be there
                 return action.object_id in memory.seen("object") or (
-                    self.stop_when_seen_empty and self.seen_empty(episode, action.object_id, rid))
+                    empty_stop and self.seen_empty(episode, action.object_id, rid))
 
         results, reached = search_receptacle(episode.ctx, rid, sought, found, stop=stop)
         return SearchLook(results, rid, rid, reached)

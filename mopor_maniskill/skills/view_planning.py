@@ -149,9 +149,11 @@ class CoveragePlanner:
         here = (float(p[0]), float(p[1]))
         best = None
         for stand in candidate_stands(rec, config, front_only=rec.articulated):
+            # the first map with a way there: where the base stands inside the drawn-in swing of
+            # open doors, that map has none from here and the plain one is asked
             for geo in maps:
                 app = geo.approach(stand, max_snap_m=0.15)
-                if app.ok:
+                if app.ok and math.isfinite(metres := float(geo.distance(here, app.xy))):
                     break
             else:
                 continue
@@ -164,9 +166,6 @@ class CoveragePlanner:
             rho = np.linalg.norm(rays[seen], axis=1)
             gain = int(np.sum(object_pixels(fxfy / rho ** 2, rays[seen, 2] / rho, probe) >= config.min_pixels))
             if gain < min_gain:
-                continue
-            metres = float(geo.distance(here, app.xy))
-            if not math.isfinite(metres):
                 continue
             score = gain / (1.0 + metres / config.detour_weight_m)
             if best is None or score > best[0]:
@@ -186,7 +185,7 @@ class CoveragePlanner:
         h, w = cov.image_size
         vis = VisibilityConfig(width=w, height=h)
         fxfy = float(cov.intrinsic[0, 0] * cov.intrinsic[1, 1])
-        maps = [ctx.geodesics if geodesics is None else geodesics]
+        maps = [ctx.geodesics] if geodesics is None or geodesics is ctx.geodesics else [geodesics, ctx.geodesics]
         boxes = list(objects)
         used: list[tuple[float, float]] = []
         for _ in range(config.max_looks):

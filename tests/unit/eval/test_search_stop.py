@@ -50,3 +50,14 @@ def test_the_look_stops_when_the_object_is_seen_and_not_on_coverage_when_told_no
 
 def test_the_v0_search_has_no_stop(monkeypatch):
     assert _stop_of(monkeypatch, RandomSearch(algorithm1=False), _episode({}, set())) is None
+
+
+def test_a_second_chance_search_of_a_receptacle_seen_empty_looks_for_real(monkeypatch):
+    # every candidate seen empty: the second chance goes round them all again. Stopping on the
+    # seen-empty rule there ended each search at its first view (seed 6565 multi-10-po #6, real
+    # tier: socks on a sofa the far views had missed, never looked at again; gave up)
+    seen: set[str] = set()
+    stop = _stop_of(monkeypatch, RandomSearch(), _episode({"kitchen_0/fridge_0": 0.95}, seen))
+    assert not stop()
+    seen.add("mug_0")
+    assert stop()

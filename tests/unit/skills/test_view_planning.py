@@ -107,3 +107,32 @@ def test_the_last_probe_takes_a_look_that_covers_a_few_spots_where_a_smaller_pro
     plan = planner._best_stand(art, pts, large, (), [geo], [], vis, fxfy)
     assert plan is not None and plan[2] is geo
     assert planner._best_stand(art, pts[:20], small, (), [geo], [], vis, fxfy) is not None  # 3 of 20: enough
+
+
+def test_a_look_is_planned_on_the_plain_map_when_the_base_stands_inside_the_drawn_in_door_swing(monkeypatch):
+    """With the cabinet's doors drawn in, the base standing in their swing has no way anywhere on
+    that map; the look is planned on the plain one (seed 7373 multi-10-fo episode 3: a tea box at
+    the back of a kitchen cabinet's bottom shelf, seen only from a far stand, never looked at)."""
+    from types import SimpleNamespace
+
+    import mopor_maniskill.skills.view_planning as vp
+
+    _spec, art, _flat = _articulated_and_open()
+    cfg = CoverageConfig()
+    planner = vp.CoveragePlanner(SimpleNamespace(env=None, spec=None), coverage=None, config=cfg)
+    monkeypatch.setattr(vp.motion, "base_pose", lambda env: (0.0, 0.0, 0.0))
+    monkeypatch.setattr(planner, "occluders", lambda rec, objects: np.zeros((0, 6)))
+    monkeypatch.setattr(vp, "points_in_view", lambda pts, pose, occ, vis: (
+        np.ones(len(pts), dtype=bool), np.tile([1.0, 0.0, 0.0], (len(pts), 1))))
+
+    def geo(metres):
+        return SimpleNamespace(approach=lambda xy, max_snap_m=0.15: SimpleNamespace(ok=True, xy=xy),
+                               distance=lambda a, b: metres)
+
+    walled_in, plain = geo(math.inf), geo(2.0)
+    pts = np.zeros((10, 3))
+    vis = vp.VisibilityConfig(width=128, height=128)
+    large = cfg.probe_sizes[-1]
+    assert planner._best_stand(art, pts, large, (), [walled_in], [], vis, 1e4) is None
+    plan = planner._best_stand(art, pts, large, (), [walled_in, plain], [], vis, 1e4)
+    assert plan is not None and plan[2] is plain
