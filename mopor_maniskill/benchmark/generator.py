@@ -42,7 +42,7 @@ from .splits import SplitConfig, get_split
 
 __all__ = ["GenerationError", "GeneratorConfig", "check_request", "episode_seed", "generate_episode"]
 
-GENERATOR_VERSION = "mopor-gen/5"
+GENERATOR_VERSION = "mopor-gen/6"
 EYE_LEVEL_MARGIN_M = 0.15
 """Open surfaces higher than the camera minus this are never used for placements."""
 STAND_MARGIN_M = 0.25
@@ -378,7 +378,7 @@ class _Attempt:
             if not pool:
                 raise GenerationError(f"no object category is tidily kept at a {kind} place")
             for k in range(2):
-                fresh = [c for c in pool if c not in cats] or pool
+                fresh = [c for c in pool if c not in cats] or [c for c in pool if k == 0 or c != cats[-1]] or pool
                 if k == 1:
                     fresh = [c for c in fresh if _kept_alike(c, cats[-1])] or fresh
                 cats.append(fresh[int(rng.integers(len(fresh)))])
@@ -441,7 +441,10 @@ class _Attempt:
                     if gi is not None:
                         d.goal_occ.add(gi[0].key, i, footprint_rect(*gi[1].position[:2], gi[1].yaw, sizes[i]))
                         gj = self._goal_at_class(d, j, kind, sizes[i])
-                        if gj is None:
+                        if gj is None or cats[i] == cats[j]:
+                            # partners of one category would look tidy swapped: no agent that
+                            # perceives categories could tell (two board games trading places)
+                            gj = None
                             d.goal_occ.remove(gi[0].key, i)
                     if gj is not None:
                         break
@@ -595,6 +598,10 @@ class _Attempt:
         if (t.n_visible, t.n_po, t.n_fo, t.n_swap_pairs, t.n_blocked) != (
                 sp.n_visible, sp.n_po, sp.n_fo, sp.n_swap_pairs, sp.n_blocked):
             raise GenerationError(f"counts came out {t}, not the split's")
+        for i, j in ((2 * k, 2 * k + 1) for k in range(sp.n_swap_pairs)):
+            if final.objects[i].category == final.objects[j].category:
+                raise GenerationError(f"swap partners {final.objects[i].id} and {final.objects[j].id} "
+                                      "are of one category")
         for o in final.objects:
             for phase in ("goal", "current"):
                 if not self._findable_among(final, o, phase):

@@ -284,10 +284,23 @@ def test_agent_contacts_name_the_receptacle_the_base_presses_against(env, spec):
 def test_a_lying_cylinder_is_drawn_as_long_as_its_collision_box():
     # a marker (13 x 2 x 2 cm, a cylinder lying along x) was drawn upright: a 2 cm puck inside a
     # 13 cm collision box, 2-3 pixels from a desk's front, and the goal-state exploration missed it
+    import dataclasses
+
     from mopor_maniskill.benchmark.generator import generate_episode
 
+    # that marker lay on seed 900 multi-20-po #0's bedroom desk (mopor-gen/5); the desk's laptop
+    # becomes one there, lying across the desk's front (the desk faces -y)
     spec = generate_episode("multi-20-po", 900, 0)
-    marker = spec.object("marker_0")
+    laptop = spec.object("laptop_0")
+    size = (0.13, 0.02, 0.02)
+
+    def lowered(pl, yaw):
+        x, y, z = pl.position
+        return dataclasses.replace(pl, position=(x, y, z - laptop.size[2] / 2 + size[2] / 2), yaw=yaw)
+
+    marker = dataclasses.replace(laptop, id="marker_0", category="marker", size=size,
+                                 goal=lowered(laptop.goal, 0.0), current=lowered(laptop.current, laptop.current.yaw))
+    spec = dataclasses.replace(spec, objects=tuple(marker if o.id == laptop.id else o for o in spec.objects))
     assert marker.size[0] > 5 * marker.size[1] and abs(math.sin(marker.goal.yaw)) < 1e-6
     e = gym.make(ENV_ID, episode=spec.to_dict(), obs_mode="rgb+depth+segmentation",
                  camera_width=128, camera_height=128)

@@ -194,12 +194,25 @@ def test_an_object_on_the_floor_is_driven_up_to_not_onto_and_picked(env):
 def test_a_cube_in_a_low_drawer_is_seen_from_past_the_open_drawer_front():
     # seed 37 multi-20-po ep 1: from the near stand a TV stand's bottom drawer holds its contents
     # at the bottom edge of the view, and the goal-state exploration missed a 5.7 cm cube there
+    import dataclasses
+
     from mopor_maniskill.benchmark.generator import generate_episode
+    from mopor_maniskill.core.episode import Placement
     from mopor_maniskill.perception import PerceptionConfig
     from mopor_maniskill.skills.explore import look_into
     from mopor_maniskill.skills.primitives import Perceiver
 
+    # mopor-gen/6 draws that episode in the same apartment without the cube: it is put back
+    # where mopor-gen/5 had it (the drawer was empty), in place of the episode's first object
     spec = generate_episode("multi-20-po", 37, 1)
+    first = spec.objects[0]
+    side = 0.057
+    x, y, z = first.current.position
+    cube = dataclasses.replace(
+        first, id="rubiks_cube_0", category="rubiks_cube", size=(side, side, side),
+        goal=Placement("living_room_0/tv_stand_0", "drawer_0_inside", (5.6771, 8.8984, 0.1225), 0.0),
+        current=dataclasses.replace(first.current, position=(x, y, z - first.size[2] / 2 + side / 2)))
+    spec = dataclasses.replace(spec, objects=(cube,) + spec.objects[1:])
     e = gym.make("MoPOR-Rearrange-v1", episode=spec.to_dict(), obs_mode="rgb+depth+segmentation",
                  control_mode="pd_base_pos", camera_width=128, camera_height=128)
     try:

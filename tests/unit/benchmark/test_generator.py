@@ -162,3 +162,17 @@ def test_a_place_behind_doors_hidden_by_other_objects_is_refused():
     hidden = dataclasses.replace(spec, objects=tuple(blocker if o.id == other.id else o for o in spec.objects))
     assert not att._findable_among(hidden, target, "current")
     assert att._findable_among(hidden, target, "goal")
+
+
+def test_swap_partners_are_of_two_categories():
+    # before mopor-gen/6 one swap pair in seven was two objects of one category (two board games
+    # trading places on a TV stand): swapped they look tidy, and no agent that perceives
+    # categories can tell; every learned-perception method gave up on seed 6565 multi-10-po #15
+    for split in ("multi-10-po", "multi-10-fo"):
+        sp = get_split(split)
+        for index in range(6):
+            spec = generate_episode(split, 6565, index)
+            for k in range(sp.n_swap_pairs):
+                a, b = spec.objects[2 * k], spec.objects[2 * k + 1]
+                assert a.current.receptacle_id == b.goal.receptacle_id  # the pair is a swap
+                assert a.category != b.category, (split, index, a.id, b.id)

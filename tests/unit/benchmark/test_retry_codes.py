@@ -10,8 +10,8 @@ from mopor_maniskill.benchmark.validate import Problem, check_episode
 from mopor_maniskill.core.episode import Pose2D
 from mopor_maniskill.core.status import ProblemCode
 
-# single-room-5, seed 3, episode 0: attempts 0 and 1 both make a valid episode
-SPLIT, SEED, INDEX = "single-room-5", 3, 0
+# single-room-5, seed 4, episode 0: attempts 0 and 1 both make a valid episode (mopor-gen/6)
+SPLIT, SEED, INDEX = "single-room-5", 4, 0
 TWO_TRIES = GeneratorConfig(max_attempts=2)
 
 

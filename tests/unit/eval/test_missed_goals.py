@@ -25,18 +25,24 @@ def _perceived(spec, missing: str) -> tuple[ObjectEntry, ...]:
                  for o in spec.objects if o.id != missing)
 
 
+def _missed(spec) -> str:
+    """The object the exploration is taken to have missed (the episode's last; the generator's
+    version decides which objects it holds)."""
+    return spec.objects[-1].id
+
+
 def test_the_oracle_world_model_holds_every_spec_object(spec):
-    goals = with_missed_goals(spec, _perceived(spec, "marker_0"))
+    goals = with_missed_goals(spec, _perceived(spec, _missed(spec)))
     assert sorted(o.object_id for o in goals) == sorted(o.id for o in spec.objects)
     wm = WorldModel.from_goal_state((0.0, 0.0, 0.0), goals, ())
-    marker = wm.object("marker_0")
-    truth = spec.object("marker_0")
-    assert marker.label == "marker"
+    marker = wm.object(_missed(spec))
+    truth = spec.object(_missed(spec))
+    assert marker.label == truth.category
     assert marker.goal.box.center == truth.goal.position and marker.goal.box.size == truth.size
 
 
 def test_perceived_goals_are_kept_as_perceived(spec):
-    seen = _perceived(spec, "marker_0")
+    seen = _perceived(spec, _missed(spec))
     moved = ObjectEntry(seen[0].object_id, seen[0].label, (1.0, 2.0, 0.5), Box3D((1.0, 2.0, 0.5), seen[0].box.size))
     goals = with_missed_goals(spec, (moved,) + seen[1:])
     assert goals[0] is moved  # only what was missed comes from the spec
