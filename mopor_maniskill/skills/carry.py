@@ -25,6 +25,7 @@ from .primitives import (
     doors_drawn_in,
     free_point_near,
     navigate,
+    navigate_round_doors,
     open_receptacle,
     pick,
     place,
@@ -166,7 +167,7 @@ def carry(run: SkillRun, oid: str, dst: tuple[str, str], target_fn, yaw: float) 
     run.do(pick(ctx, oid))
     if opened:
         # back off so the closing door or drawer clears the carried object
-        run.do(navigate(ctx, src[0], sought=sought, distance_m=open_stand_distance(ctx.spec.receptacle(src[0]), True)))
+        run.do(navigate_round_doors(ctx, src[0], open_stand_distance(ctx.spec.receptacle(src[0]), True), sought))
         run.do(close_receptacle(ctx, src[0], joint=opened))
     opened = open_for(run, *dst, sought) or found_open(ctx, dst)
     try:
@@ -184,17 +185,17 @@ def carry(run: SkillRun, oid: str, dst: tuple[str, str], target_fn, yaw: float) 
             # door left open stays open through later carries, which find it open and so never
             # close it, and open doors block the drives that come after
             rec = ctx.spec.receptacle(dst[0])
-            if run.do_soft(navigate(ctx, dst[0], sought=sought, distance_m=open_stand_distance(rec, True))):
+            if run.do_soft(navigate_round_doors(ctx, dst[0], open_stand_distance(rec, True), sought)):
                 run.do_soft(close_receptacle(ctx, dst[0], joint=opened))
         raise
     if opened:
         try:
             # step back out of the door's swing (the place stand is closer than the door is wide)
             stand = open_stand_distance(ctx.spec.receptacle(dst[0]))
-            run.do(navigate(ctx, dst[0], sought=sought, distance_m=stand))
+            run.do(navigate_round_doors(ctx, dst[0], stand, sought))
             if not run.do_soft(close_receptacle(ctx, dst[0], joint=opened)):
                 # the base still stood in the swing: back off further, staying within reach, and retry
-                run.do(navigate(ctx, dst[0], sought=sought, distance_m=min(stand + 0.4, REACH_M - 0.1)))
+                run.do(navigate_round_doors(ctx, dst[0], min(stand + 0.4, REACH_M - 0.1), sought))
                 run.do(close_receptacle(ctx, dst[0], joint=opened))
         except CarryFailed as exc:
             return str(exc)

@@ -361,6 +361,19 @@ def doors_drawn_in(ctx: SkillContext, receptacle_id: str) -> Geodesics | None:
     return ctx.grid.with_footprints(doors).geodesics if doors else None
 
 
+def navigate_round_doors(ctx: SkillContext, receptacle_id: str, distance_m: float,
+                         sought: Iterable[str] = ()) -> SkillResult:
+    """Drive to the stand ``distance_m`` in front of a receptacle, round its open door panels
+    (:func:`doors_drawn_in`); on the plain map where the base stands inside their drawn-in swing
+    (no path out on that map) or none is open. Driven through a panel, the base stops against it
+    inside the swing, and the door then stalls against it or walls it in."""
+    drawn = doors_drawn_in(ctx, receptacle_id)
+    nav = navigate(ctx, receptacle_id, sought=sought, distance_m=distance_m, geodesics=drawn)
+    if drawn is not None and nav.status is SkillStatus.NAV_NO_PATH:
+        nav = navigate(ctx, receptacle_id, sought=sought, distance_m=distance_m)
+    return nav
+
+
 def _resolve_target(ctx: SkillContext, target, distance_m: float | None = None):
     spec = ctx.spec
     if isinstance(target, str):

@@ -35,6 +35,9 @@ def fake_skills(monkeypatch):
     monkeypatch.setattr(carry, "open_for", lambda run, rid, sid, sought: ("door_0_joint",))
     monkeypatch.setattr(carry, "navigate_to_place", rec("navigate_to_place", _ok("navigate")))
     monkeypatch.setattr(carry, "navigate", rec("navigate", _ok("navigate")))
+    # the back-offs round the open doors are drives like any other here
+    monkeypatch.setattr(carry, "navigate_round_doors",
+                        lambda ctx, rid, distance_m, sought=(): carry.navigate(ctx, rid, sought=sought, distance_m=distance_m))
     monkeypatch.setattr(carry, "pick", rec("pick", _ok("pick")))
     state = SimpleNamespace(calls=calls, close_ok=[True], place_ok=True)
 
