@@ -29,6 +29,7 @@ from .primitives import (
     close_receptacle,
     doors_drawn_in,
     navigate,
+    navigate_round_doors,
     open_receptacle,
 )
 from .scene import SWING_MARGIN_M, open_door_clearance, open_stand_distance, stand_candidates
@@ -233,11 +234,7 @@ def _close_from_front(ctx: SkillContext, rec, group: tuple[str, ...], tries: int
     from the stand."""
     out: list[SkillResult] = []
     for _ in range(tries):
-        drawn = doors_drawn_in(ctx, rec.id)
-        nav = navigate(ctx, rec.id, distance_m=open_stand_distance(rec), geodesics=drawn)
-        if drawn is not None and nav.status is SkillStatus.NAV_NO_PATH:
-            nav = navigate(ctx, rec.id, distance_m=open_stand_distance(rec))
-        out.append(nav)
+        out.append(navigate_round_doors(ctx, rec.id, open_stand_distance(rec)))
         out.append(close_receptacle(ctx, rec.id, joint=group))
         if out[-1].status is not SkillStatus.JOINT_STALLED:
             break

@@ -5,6 +5,7 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import mopor_maniskill.skills.explore as explore_mod
+import mopor_maniskill.skills.primitives as prim
 from mopor_maniskill.core.status import SkillStatus
 from mopor_maniskill.core.world_model import SkillResult
 
@@ -23,9 +24,9 @@ def _patch(monkeypatch, close_statuses):
         calls.append(("close", rid, joint))
         return SkillResult("close", st is SkillStatus.OK, "" if st is SkillStatus.OK else "stalled", status=st)
 
-    monkeypatch.setattr(explore_mod, "navigate", navigate)
+    monkeypatch.setattr(prim, "navigate", navigate)  # the drive round the doors is primitives'
     monkeypatch.setattr(explore_mod, "close_receptacle", close)
-    monkeypatch.setattr(explore_mod, "doors_drawn_in", lambda ctx, rid: drawn)
+    monkeypatch.setattr(prim, "doors_drawn_in", lambda ctx, rid: drawn)
     monkeypatch.setattr(explore_mod, "open_stand_distance", lambda rec: 0.9)
     return calls, drawn
 
@@ -57,7 +58,7 @@ def test_a_base_inside_the_drawn_in_swing_drives_on_the_plain_map(monkeypatch):
             return SkillResult("navigate", False, "no path", status=SkillStatus.NAV_NO_PATH)
         return SkillResult("navigate", True)
 
-    monkeypatch.setattr(explore_mod, "navigate", navigate)
+    monkeypatch.setattr(prim, "navigate", navigate)
     rec = SimpleNamespace(id="kitchen_0/fridge_0")
     out = explore_mod._close_from_front(SimpleNamespace(), rec, ("door_0_joint",))
     assert [c[2] for c in calls if c[0] == "navigate"] == [drawn, None]
