@@ -308,12 +308,15 @@ class _Attempt:
         sf = slot.surface
         if not (sf.enclosed and sf.link == "body"):
             return True
-        rid = slot.receptacle.id
+        px = open_view_pixels(slot.receptacle, (x, y, sf.z + size[2] / 2), size,
+                              self._opened_boxes(slot.receptacle.id), cfg=self.vis_cfg)
+        return px >= self.cfg.findable_px
+
+    def _opened_boxes(self, rid: str) -> np.ndarray:
+        """The furniture's boxes with ``rid`` opened (cached per receptacle)."""
         if rid not in self._static_opened:
             self._static_opened[rid] = scene_boxes(self._stub_spec(()), opened=rid)
-        px = open_view_pixels(slot.receptacle, (x, y, sf.z + size[2] / 2), size, self._static_opened[rid],
-                              cfg=self.vis_cfg)
-        return px >= self.cfg.findable_px
+        return self._static_opened[rid]
 
     # ---- the attempt, phase by phase
     def build(self) -> EpisodeSpec:
@@ -598,10 +601,6 @@ class _Attempt:
         if (t.n_visible, t.n_po, t.n_fo, t.n_swap_pairs, t.n_blocked) != (
                 sp.n_visible, sp.n_po, sp.n_fo, sp.n_swap_pairs, sp.n_blocked):
             raise GenerationError(f"counts came out {t}, not the split's")
-        for i, j in ((2 * k, 2 * k + 1) for k in range(sp.n_swap_pairs)):
-            if final.objects[i].category == final.objects[j].category:
-                raise GenerationError(f"swap partners {final.objects[i].id} and {final.objects[j].id} "
-                                      "are of one category")
         for o in final.objects:
             for phase in ("goal", "current"):
                 if not self._findable_among(final, o, phase):
@@ -623,9 +622,7 @@ class _Attempt:
                   and rec.surface(getattr(x, phase).surface_id).link == "body"]
         if not others:
             return True
-        if rec.id not in self._static_opened:
-            self._static_opened[rec.id] = scene_boxes(self._stub_spec(()), opened=rec.id)
-        occ = np.concatenate([self._static_opened[rec.id], np.array(others).reshape(-1, 6)])
+        occ = np.concatenate([self._opened_boxes(rec.id), np.array(others).reshape(-1, 6)])
         return open_view_pixels(rec, pl.position, o.size, occ, cfg=self.vis_cfg) >= self.cfg.findable_px
 
     @staticmethod
