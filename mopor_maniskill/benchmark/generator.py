@@ -381,6 +381,7 @@ class _Attempt:
             if not pool:
                 raise GenerationError(f"no object category is tidily kept at a {kind} place")
             for k in range(2):
+                # unused categories first; else, for a second partner, any but the first's
                 fresh = [c for c in pool if c not in cats] or [c for c in pool if k == 0 or c != cats[-1]] or pool
                 if k == 1:
                     fresh = [c for c in fresh if _kept_alike(c, cats[-1])] or fresh
