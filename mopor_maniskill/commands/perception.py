@@ -150,9 +150,11 @@ class TrainArgs:
     """Torch threads."""
     init: Path | None = None
     """Weights to start from (warm start, e.g. the shipped ones); default: from scratch."""
-    balance: Literal["frame", "dataset"] = "frame"
-    """How an object crop's category is drawn: 'frame' (among the frame's) or 'dataset' (among
-    all the data's, then a frame showing it: rare categories as often as common ones)."""
+    balance: Literal["frame", "dataset", "support"] = "frame"
+    """How an object crop's category is drawn: 'frame' (among the frame's), 'dataset' (among
+    all the data's, then a frame showing it: rare categories as often as common ones) or
+    'support' (half as 'dataset', half by the receptacle the object stands on: objects on rarely
+    seen supports as often as the others)."""
     kind_loss: float = 0.0
     """Weight of a second loss term over the kinds (background / object / receptacle), which
     prices an object read as the receptacle it stands on; 0: the class loss alone."""

@@ -13,7 +13,11 @@ weight, its kinds weighted ``freq ** -0.5`` alike. The class term alone lets an 
 the receptacle it stands on cost little more than one read as another object; the kind term
 prices that mistake on its own. The learning rate follows a cosine over
 the time budget; the weights are written every few minutes and at the end (float16 tensors). With
-``balance='dataset'`` an object crop's category is drawn over the whole data, not per frame. Several data
+``balance='dataset'`` an object crop's category is drawn over the whole data, not per frame; with
+``balance='support'`` half the object crops are drawn so, the other half by the receptacle the
+object stands on (the receptacle class bordering it most: a support class uniformly, then one of
+its objects), so objects on furniture that few frames show them on (a sofa's seat) are centres as
+often as those on counters. Several data
 folders (e.g. one per asset tier) are pooled; ``init`` warm-starts from earlier weights.
 """
 
@@ -33,8 +37,8 @@ from torch.nn import functional as F
 from .classes import CLASS_NAMES, FIRST_RECEPTACLE, N_CLASSES, class_kind
 from .segnet import DEPTH_SCALE_M, MAX_DEPTH_M, SegNet, read_segnet
 
-__all__ = ["Frames", "TrainConfig", "class_weights", "kind_weights", "load_frames", "save_weights", "segmentation_loss",
-           "train"]
+__all__ = ["Frames", "TrainConfig", "class_weights", "kind_weights", "load_frames", "objects_by_support", "save_weights",
+           "segmentation_loss", "train"]
 
 _IS_OBJECT = np.array([class_kind(k) == "object" for k in range(N_CLASSES)])
 
@@ -52,10 +56,12 @@ class TrainConfig:
     object_crops: float = 0.7
     """Share of the crops centred near an object pixel (of an object category of the frame
     drawn uniformly, so a small object is as likely a centre as a large one)."""
-    balance: Literal["frame", "dataset"] = "frame"
+    balance: Literal["frame", "dataset", "support"] = "frame"
     """How an object crop's category is drawn: 'frame' (a frame with objects, then one of its
-    categories) or 'dataset' (a category of the whole data, then a frame that shows it: every
-    category is a centre equally often, however few frames show it)."""
+    categories), 'dataset' (a category of the whole data, then a frame that shows it: every
+    category is a centre equally often, however few frames show it) or 'support' (half as
+    'dataset', half a supporting receptacle class of the whole data, then an object seen on it:
+    every support is a centre equally often)."""
     lr: float = 3e-3
     """Peak AdamW learning rate."""
     weight_decay: float = 1e-4
@@ -76,8 +82,8 @@ class TrainConfig:
     """Weight of the kind cross-entropy term (0: the class term alone)."""
 
     def __post_init__(self):
-        if self.balance not in ("frame", "dataset"):  # before the frames are loaded
-            raise ValueError(f"TrainConfig.balance must be 'frame' or 'dataset', got {self.balance!r}")
+        if self.balance not in ("frame", "dataset", "support"):  # before the frames are loaded
+            raise ValueError(f"TrainConfig.balance must be 'frame', 'dataset' or 'support', got {self.balance!r}")
         if not self.kind_loss >= 0.0:
             raise ValueError(f"TrainConfig.kind_loss must be >= 0, got {self.kind_loss!r}")
 
@@ -164,28 +170,63 @@ def frames_by_category(frames: Frames) -> dict[int, np.ndarray]:
     return {k: np.array(v) for k, v in sorted(out.items())}
 
 
+_RING_PX = 3
+
+
+def objects_by_support(frames: Frames) -> dict[int, np.ndarray]:
+    """Per receptacle class: the objects it supports, as rows (frame, object class, row, column
+    of one of the object's pixels). An object is a connected region of one object class; its
+    support is the receptacle class most common in a ring of ``_RING_PX`` pixels round it
+    (objects bordered by no receptacle pixel are left out)."""
+    from scipy import ndimage
+
+    out: dict[int, list[tuple[int, int, int, int]]] = {}
+    H, W = frames.label.shape[1:]
+    for i, lab in enumerate(frames.label):
+        for k in np.flatnonzero(np.bincount(lab.reshape(-1), minlength=N_CLASSES) * _IS_OBJECT):
+            regions, _ = ndimage.label(lab == k)
+            for j, (rs, cs) in enumerate(ndimage.find_objects(regions), start=1):
+                r0, r1 = max(0, rs.start - _RING_PX), min(H, rs.stop + _RING_PX)
+                c0, c1 = max(0, cs.start - _RING_PX), min(W, cs.stop + _RING_PX)
+                mask = regions[r0:r1, c0:c1] == j
+                ring = ndimage.binary_dilation(mask, iterations=_RING_PX) & ~mask
+                around = lab[r0:r1, c0:c1][ring]
+                around = around[around >= FIRST_RECEPTACLE]
+                if len(around):
+                    rr, cc = np.nonzero(mask)
+                    out.setdefault(int(np.bincount(around).argmax()), []).append(
+                        (i, int(k), r0 + int(rr[len(rr) // 2]), c0 + int(cc[len(cc) // 2])))
+    return {r: np.array(v, dtype=np.int64) for r, v in sorted(out.items())}
+
+
 def _batch(frames: Frames, rng: np.random.Generator, n: int, crop: int, object_share: float,
-           with_objects: np.ndarray, by_category: dict[int, np.ndarray] | None = None
-           ) -> tuple[torch.Tensor, torch.Tensor]:
+           with_objects: np.ndarray, by_category: dict[int, np.ndarray] | None = None,
+           by_support: dict[int, np.ndarray] | None = None) -> tuple[torch.Tensor, torch.Tensor]:
     H, W = frames.label.shape[1:]
     xs = np.empty((n, 4, crop, crop), dtype=np.float32)
     ys = np.empty((n, crop, crop), dtype=np.int64)
     cats = list(by_category) if by_category else []
+    supports = list(by_support) if by_support else []
     for k in range(n):
         if len(with_objects) and rng.random() < object_share:
-            if cats:
-                cat = cats[int(rng.integers(len(cats)))]
-                i = int(by_category[cat][rng.integers(len(by_category[cat]))])
-                lab = frames.label[i]
+            if supports and rng.random() < 0.5:
+                rows = by_support[supports[int(rng.integers(len(supports)))]]
+                i, _cat, r, c = (int(v) for v in rows[rng.integers(len(rows))])
             else:
-                i = int(with_objects[rng.integers(len(with_objects))])
-                lab = frames.label[i]
-                present = np.unique(lab[_IS_OBJECT[lab]])
-                cat = present[rng.integers(len(present))]  # each object category of the frame alike: small ones too
-            rr, cc = np.nonzero(lab == cat)
-            j = int(rng.integers(len(rr)))
-            r0 = int(np.clip(rr[j] - crop // 2 + rng.integers(-crop // 3, crop // 3 + 1), 0, H - crop))
-            c0 = int(np.clip(cc[j] - crop // 2 + rng.integers(-crop // 3, crop // 3 + 1), 0, W - crop))
+                if cats:
+                    cat = cats[int(rng.integers(len(cats)))]
+                    i = int(by_category[cat][rng.integers(len(by_category[cat]))])
+                    lab = frames.label[i]
+                else:
+                    i = int(with_objects[rng.integers(len(with_objects))])
+                    lab = frames.label[i]
+                    present = np.unique(lab[_IS_OBJECT[lab]])
+                    cat = present[rng.integers(len(present))]  # each object category of the frame alike: small ones too
+                rr, cc = np.nonzero(lab == cat)
+                j = int(rng.integers(len(rr)))
+                r, c = int(rr[j]), int(cc[j])
+            r0 = int(np.clip(r - crop // 2 + rng.integers(-crop // 3, crop // 3 + 1), 0, H - crop))
+            c0 = int(np.clip(c - crop // 2 + rng.integers(-crop // 3, crop // 3 + 1), 0, W - crop))
         else:
             i = int(rng.integers(len(frames)))
             r0, c0 = int(rng.integers(H - crop + 1)), int(rng.integers(W - crop + 1))
@@ -222,8 +263,11 @@ def train(data: Path | Sequence[Path], out: Path, config: TrainConfig = TrainCon
     with_objects = np.flatnonzero([_IS_OBJECT[lab].any() for lab in frames.label])  # frame by frame: no N x H x W copy
     weights = torch.tensor(class_weights(frames.label, config.max_weight), dtype=torch.float32)
     kind_w = torch.tensor(kind_weights(frames.label), dtype=torch.float32)
-    by_category = frames_by_category(frames) if config.balance == "dataset" else None
+    by_category = frames_by_category(frames) if config.balance in ("dataset", "support") else None
+    by_support = objects_by_support(frames) if config.balance == "support" else None
     log(f"{len(frames)} frames ({len(with_objects)} with objects) from {', '.join(map(str, folders))}")
+    if by_support:
+        log("objects per support: " + ", ".join(f"{CLASS_NAMES[r]} {len(v)}" for r, v in by_support.items()))
     net = read_segnet(config.init) if config.init else SegNet(config.width)
     if config.init:
         log(f"warm start from {config.init} (width {net.width})")
@@ -241,7 +285,7 @@ def train(data: Path | Sequence[Path], out: Path, config: TrainConfig = TrainCon
             break
         for g in opt.param_groups:
             g["lr"] = config.lr * (0.02 + 0.98 * 0.5 * (1 + math.cos(math.pi * el / budget_s)))
-        x, y = _batch(frames, rng, n_crops, config.crop, config.object_crops, with_objects, by_category)
+        x, y = _batch(frames, rng, n_crops, config.crop, config.object_crops, with_objects, by_category, by_support)
         loss = segmentation_loss(net(x.contiguous(memory_format=torch.channels_last)), y, weights, kind_w,
                                  config.kind_loss)
         opt.zero_grad(set_to_none=True)

@@ -189,6 +189,35 @@ def test_dataset_balance_makes_a_rare_category_a_crop_centre_as_often_as_a_commo
     assert share > 0.35 and per_frame < 0.1
 
 
+def test_support_balance_makes_objects_on_a_rare_support_crop_centres_as_often_as_on_a_common_one():
+    from mopor_maniskill.perception.segnet_train import (
+        Frames,
+        _batch,
+        frames_by_category,
+        objects_by_support,
+    )
+
+    n = 40
+    label = np.zeros((n, 64, 64), np.uint8)
+    counter, sofa = class_index("receptacle", "counter"), class_index("receptacle", "sofa")
+    label[:, 15:30, 0:30] = counter
+    label[:, 10:15, 10:15] = APPLE  # an apple on the counter in every frame
+    label[0, 45:64, 34:64] = sofa
+    label[0, 40:45, 45:50] = APPLE  # one frame of forty: an apple on the sofa
+    frames = Frames(np.zeros((n, 64, 64, 3), np.uint8), np.ones((n, 64, 64), np.float16), label)
+    by_support = objects_by_support(frames)
+    assert sorted(by_support) == [counter, sofa] and by_support[sofa][:, :2].tolist() == [[0, APPLE]]
+    assert len(by_support[counter]) == n
+    with_objects = np.arange(n)
+
+    def on_sofa(by_support):
+        _x, y = _batch(frames, np.random.default_rng(0), 400, 16, 1.0, with_objects, frames_by_category(frames),
+                       by_support)
+        return float(np.mean([(yy == sofa).any() and (yy == APPLE).any() for yy in y.numpy()]))
+
+    assert on_sofa(by_support) > 0.15 and on_sofa(None) < 0.05
+
+
 def test_class_weights_favour_rare_classes():
     label = np.zeros(10000, np.uint8)
     label[:10] = APPLE
