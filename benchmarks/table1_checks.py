@@ -8,7 +8,9 @@ above the oracle's on the same episode (pairs where both succeeded), with the pa
 The search issue's targets, per split (:func:`search_checks`): TTL ``ours`` <= 1.25 x oracle and
 <= 0.88 x ``ours-rs`` (paired means over the episodes both solved), pooled EOD ``ours`` >= 1.5 x
 ``ours-rs``, ``ours`` success >= 0.95 over the episodes whose goal-state exploration saw every
-object (rows without the ``goal_missed`` code).
+object (rows without the ``goal_missed`` code). The paper's claims with their paired bootstrap 95%
+intervals (:func:`interval_checks`): TTL ``ours`` - ``ours-hp``, EOD ``ours`` - ``ours-rs``, SRN
+``ours-gt`` - ``ours``, TTL ``ours`` / oracle, each with whether the interval excludes no difference.
 
     .venv/bin/python benchmarks/table1_checks.py results/table1-seed23/episodes.csv
 
@@ -20,6 +22,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from mopor_maniskill.eval.intervals import table1_intervals
 from mopor_maniskill.eval.results import fill_oracle_ttl, read_rows
 from mopor_maniskill.eval.summary import summarize
 
@@ -67,6 +70,15 @@ def search_checks(rows) -> list[str]:
     return out
 
 
+def interval_checks(rows) -> list[str]:
+    """Per split and claim of Table 1 (``eval.intervals.CLAIMS``): whether its paired bootstrap 95%
+    interval excludes no difference, with the estimate, the interval and the episodes paired."""
+    return [f"{iv.split}: paired 95% interval of {iv.claim.label} excludes {iv.claim.null:g}: "
+            f"{'yes' if iv.excludes_null else 'no'} ({iv.estimate:.3f} [{iv.low:.3f}, {iv.high:.3f}], "
+            f"{iv.n} episodes; paper {iv.claim.expect} {iv.claim.null:g}: {'holds' if iv.holds else 'does not hold'})"
+            for iv in table1_intervals(rows)]
+
+
 def checks(rows) -> list[str]:
     rows = fill_oracle_ttl(rows)
     rec = {(r["split"], r["method"]): r for r in summarize(rows)}
@@ -101,7 +113,7 @@ def checks(rows) -> list[str]:
                "paired successes)")
     out += [f"  below: {r.split} ep {r.episode_index} {r.method} {r.ttl_m:.1f} m vs oracle {r.oracle_ttl_m:.1f} m"
             for r in below]
-    return out + search_checks(rows)
+    return out + interval_checks(rows) + search_checks(rows)
 
 
 def main(argv=None) -> None:

@@ -34,6 +34,7 @@ from pathlib import Path
 
 from mopor_maniskill.core.status import failure_codes
 
+from .intervals import mean_interval, table1_intervals
 from .rows import EpisodeRow
 
 __all__ = [
@@ -203,6 +204,23 @@ def _md_table(header: list[str], align: list[str], body: list[list[str]]) -> lis
     return lines
 
 
+def _intervals_md(rows: list[EpisodeRow], splits: Sequence[str]) -> list[str]:
+    """The section of paired bootstrap intervals (:mod:`.intervals`); empty when no claim's two
+    methods ran on a split."""
+    ivs = table1_intervals(rows, splits)
+    if not ivs:
+        return []
+    body = [[iv.split, iv.claim.label, str(iv.n), _fmt(iv.estimate, 3),
+             f"[{_fmt(iv.low, 3)}, {_fmt(iv.high, 3)}]", f"{iv.claim.expect} {iv.claim.null:g}",
+             "yes" if iv.holds else "no", "yes" if iv.excludes_null else "no"] for iv in ivs]
+    return ["", "## Paired differences (95% bootstrap intervals)", "",
+            *_md_table(["Split", "Claim", "Episodes", "Estimate", "95% interval", "Paper", "Holds",
+                        "Interval excludes no difference"], ["l", "l", "r", "r", "r", "r", "r", "r"], body),
+            "", ("Rows paired by episode; the interval resamples the paired episodes (2000 times, seeded). TTL over "
+                 "the episodes both methods solved (the ratio: of their mean TTLs); EOD pooled and SRN over every "
+                 "paired episode. \"Paper\": the side of no difference the paper reports.")]
+
+
 def write_summary_md(rows: Iterable[EpisodeRow], path: str | os.PathLike,
                      methods: Sequence[str] | None = None, title: str = "Results") -> str:
     """Write a Markdown summary to ``path`` and return its text.
@@ -211,7 +229,8 @@ def write_summary_md(rows: Iterable[EpisodeRow], path: str | os.PathLike,
     P.O., F.O., swap pairs), then a group of SRN / EOD / TTL columns per method, methods in
     ``methods`` order (default :data:`METHOD_ORDER`); ``NC`` where EOD had no search attempt or
     TTL no success, ``—`` where a method did not run on a split. Then one line per (split,
-    method) with episodes, success rate, oracle-relative TTL and errors.
+    method) with episodes, success rate, oracle-relative TTL and errors; then the paired
+    bootstrap intervals of the claims of :data:`.intervals.CLAIMS` whose methods ran.
     """
     rows = list(rows)
     recs = summarize(rows, methods)
@@ -248,6 +267,7 @@ def write_summary_md(rows: Iterable[EpisodeRow], path: str | os.PathLike,
     out += _md_table(header, ["l", "l"] + ["r"] * (len(header) - 2), body)
     out += ["", ("Oracle TTL and TTL / oracle are over the episodes where both the method and the "
                  "oracle succeeded (ratio of the paired means).")]
+    out += _intervals_md(rows, splits)
     text = "\n".join(out) + "\n"
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -258,8 +278,9 @@ def write_summary_md(rows: Iterable[EpisodeRow], path: str | os.PathLike,
 def plot_ttl_vs_objects(rows: Iterable[EpisodeRow], path: str | os.PathLike,
                         methods: Sequence[str] | None = None) -> Path:
     """Mean TTL of the successful episodes against the number of objects, one line per method,
-    error bars one standard deviation (sample std; 0 for a single episode). Written with the Agg
-    canvas, no pyplot state; a run without successes still gets a figure saying so."""
+    error bars the 95% bootstrap interval of the mean (:func:`.intervals.mean_interval`; none for
+    a single episode). Written with the Agg canvas, no pyplot state; a run without successes still
+    gets a figure saying so."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -274,17 +295,15 @@ def plot_ttl_vs_objects(rows: Iterable[EpisodeRow], path: str | os.PathLike,
                 by_n.setdefault(r.n_objects, []).append(r.ttl_m)
         ns = sorted(by_n)
         means = [_mean(by_n[n]) for n in ns]
-        stds = []
-        for n, mu in zip(ns, means):
-            xs = by_n[n]
-            stds.append(math.sqrt(math.fsum((x - mu) ** 2 for x in xs) / (len(xs) - 1)) if len(xs) > 1 else 0.0)
-        ax.errorbar(ns, means, yerr=stds, marker="o", capsize=3, label=method_label(m))
+        bounds = [mean_interval(by_n[n]) for n in ns]
+        yerr = [[mu - lo for mu, (lo, _) in zip(means, bounds)], [hi - mu for mu, (_, hi) in zip(means, bounds)]]
+        ax.errorbar(ns, means, yerr=yerr, marker="o", capsize=3, label=method_label(m))
     if rows:
         ax.legend()
     else:
         ax.text(0.5, 0.5, "no successful episodes", ha="center", va="center", transform=ax.transAxes)
     ax.set_xlabel("number of objects")
-    ax.set_ylabel("TTL of successful episodes (m)")
+    ax.set_ylabel("TTL of successful episodes (m), 95% interval")
     ax.set_title("Total traversal length vs. objects")
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
