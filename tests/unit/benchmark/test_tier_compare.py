@@ -1,7 +1,6 @@
 """benchmarks/tier_compare.py pairs a run's two asset tiers as results/real-tier-seed4141 reports them."""
 
 import dataclasses
-import importlib.util
 from pathlib import Path
 
 from mopor_maniskill.eval.results import read_rows
@@ -10,15 +9,8 @@ ROOT = Path(__file__).resolve().parents[3]
 RUN = ROOT / "results" / "real-tier-seed4141"
 
 
-def _module():
-    spec = importlib.util.spec_from_file_location("tier_compare", ROOT / "benchmarks" / "tier_compare.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_seed4141_pairs_as_its_readme_table_says():
-    mod = _module()
+def test_seed4141_pairs_as_its_readme_table_says(bench):
+    mod = bench("tier_compare")
     records = mod.compare(read_rows(RUN / "primitive_episodes.csv"), read_rows(RUN / "real_episodes.csv"))
     by = {(r["split"], r["method"]): r for r in records}
     assert len(by) == 10
@@ -32,8 +24,8 @@ def test_seed4141_pairs_as_its_readme_table_says():
     assert lines[-1].startswith("every method's mean TTL on real within 5% of primitive (episodes both solved): yes")
 
 
-def test_a_real_tier_failure_fails_the_success_check():
-    mod = _module()
+def test_a_real_tier_failure_fails_the_success_check(bench):
+    mod = bench("tier_compare")
     prim = read_rows(RUN / "primitive_episodes.csv")
     real = read_rows(RUN / "real_episodes.csv")
     real = [dataclasses.replace(r, success=False, error="[gave_up] not found") if r.method == "ours" and r.episode_index < 2
