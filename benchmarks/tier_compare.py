@@ -7,7 +7,7 @@ split and method: successes on each tier, the episodes both solved, mean TTL on 
 the real / primitive TTL ratio and the largest per-episode TTL difference, mean row wall time
 on each and its ratio, and the real tier's failures by code. Then the asset-tier issue's checks
 (docs/design.md, "Asset tiers"): ``ours`` success on real >= 0.95 and within one episode of the
-primitive tier's per split, and every method's paired TTL within 5%. Row wall times are only
+primitive tier's (both over every split together), and every method's paired TTL within 5%. Row wall times are only
 comparable when both runs had the same load (workers, other jobs); the issue's speed target is
 measured by ``benchmarks/episode_speed.py``. Nothing is simulated.
 """
@@ -56,7 +56,6 @@ def compare(prim_rows, real_rows) -> list[dict]:
                 "max_ttl_diff": max(diffs) if diffs else math.nan,
                 "wall_primitive": wp, "wall_real": wr, "wall_ratio": wr / wp if wp else math.nan,
                 "failures_real": failure_counts(real[k] for k in keys),
-                "failures_primitive": failure_counts(prim[k] for k in keys),
             })
     return out
 

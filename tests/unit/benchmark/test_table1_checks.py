@@ -7,7 +7,6 @@ from mopor_maniskill.eval.results import fill_oracle_ttl, read_rows
 ROOT = Path(__file__).resolve().parents[3]
 
 
-
 def test_the_search_targets_of_table1_seed53_are_the_issues_starting_figures(bench):
     rows = fill_oracle_ttl(read_rows(ROOT / "results" / "table1-seed53" / "episodes.csv"))
     lines = bench("table1_checks").search_checks(rows)
