@@ -14,7 +14,10 @@ whatever comes into view is rearranged before the next frontier is chosen (the p
 exploration, interleaved with rearrangement). Exploration ends when no frontier is left or after
 :attr:`FrontierConfig.max_looks` looks. After a look the cells within
 :attr:`FrontierConfig.done_radius_m` of its target count as seen, so a spot the base could not
-show from where it stopped is not chosen again.
+show from where it stopped is not chosen again. A look is one step; it counts as many search
+attempts (EOD's N_SV̄) as goals a goal-issuing exploration policy would have generated on its
+drive, one per :attr:`FrontierConfig.attempt_m` metres (the paper's count for its exploration
+baseline).
 """
 
 from __future__ import annotations
@@ -54,9 +57,14 @@ class FrontierConfig:
     """Frontier looks per episode at most."""
     done_radius_m: float = 0.75
     """After a look at a frontier, its cells this close to the target count as seen."""
+    attempt_m: float = 6.25
+    """Metres of driving that count as one search attempt of a look (EOD's N_SV̄). The paper
+    counts each location its exploration policy generates, or each set of its navigation steps,
+    as an attempt; Active Neural SLAM's global policy issues a new goal every 25 steps of
+    0.25 m, so a drive of d metres to a frontier counts ``max(1, ceil(d / attempt_m))``."""
 
     def __post_init__(self):
-        for name in ("range_m", "max_height_m", "done_radius_m"):
+        for name in ("range_m", "max_height_m", "done_radius_m", "attempt_m"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"FrontierConfig.{name} must be > 0, got {getattr(self, name)!r}")
         for name in ("column_stride", "row_stride", "min_frontier_cells", "headings", "max_looks"):
@@ -233,4 +241,10 @@ class FrontierSearch:
         results = look_around(episode.ctx, xy, sought, headings=self.config.headings)
         self.area.mark_seen_near(xy, self.config.done_radius_m)
         self._target_views = -1
-        return SearchLook(results, f"frontier {xy[0]:.2f},{xy[1]:.2f}", None)
+        return SearchLook(results, f"frontier {xy[0]:.2f},{xy[1]:.2f}", None,
+                          attempts=self.attempts(sum(r.traversal_m for r in results)))
+
+    def attempts(self, driven_m: float) -> int:
+        """The search attempts a look that drove ``driven_m`` metres counts (see
+        :attr:`FrontierConfig.attempt_m`)."""
+        return max(1, math.ceil(driven_m / self.config.attempt_m - 1e-9))

@@ -40,7 +40,10 @@ class StepRecord:
     ``found``: objects unseen at the start of the episode that this step brought into view;
     ``lost``: objects known before the step that it left unseen (a failed carry that put its
     object down out of view). ``failures``: the status codes of the skills that failed, in
-    order (empty on success); rules read these, never ``reason``.
+    order (empty on success); rules read these, never ``reason``. ``attempts``: the search
+    attempts a search step counts in EOD's N_SV̄ (1 for a receptacle search; a frontier look
+    counts one per goal the exploration policy issues, docs/design.md, Metrics); unused by the
+    other kinds. A step is one step of N_S whatever its attempts.
     """
 
     index: int
@@ -55,6 +58,7 @@ class StepRecord:
     path: tuple[tuple[float, float], ...] = ()
     failures: tuple[SkillStatus, ...] = ()
     lost: tuple[str, ...] = ()
+    attempts: int = 1
 
     @property
     def status(self) -> SkillStatus:
@@ -96,7 +100,7 @@ class EpisodeOutcome:
 
     @property
     def n_search_attempts(self) -> int:
-        return sum(s.kind == "search" for s in self.steps)
+        return sum(s.attempts for s in self.steps if s.kind == "search")
 
     @property
     def traversal_m(self) -> float:

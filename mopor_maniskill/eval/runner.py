@@ -361,7 +361,7 @@ class EpisodeRunner:
         failed = [r for r in look_.results if not r.success]
         reason = "; ".join(r.reason for r in failed)[:300]
         return StepRecord(index, "search", a.object_id, look_.target, ok, reason, travelled, found, empty,
-                          failures=tuple(r.status for r in failed), lost=lost)
+                          failures=tuple(r.status for r in failed), lost=lost, attempts=look_.attempts)
 
     def _inside(self, oid: str, rid: str) -> bool:
         o = self.wm.object(oid)

@@ -79,12 +79,15 @@ __all__ = [
 class SearchLook:
     """What one search step did: its skill results, what it looked at (``target``, for the step
     record), the receptacle it searched (None for a look that searched no single receptacle:
-    no try is counted and nothing is called empty) and whether a stand in front of it was reached."""
+    no try is counted and nothing is called empty), whether a stand in front of it was reached,
+    and the search attempts it counts (N_SV̄ of EOD: 1 for a receptacle searched; a frontier
+    look counts more, see :attr:`~mopor_maniskill.eval.frontier.FrontierConfig.attempt_m`)."""
 
     results: list[SkillResult]
     target: str
     receptacle: str | None
     reached: bool = True
+    attempts: int = 1
 
 
 @runtime_checkable

@@ -107,3 +107,20 @@ def test_every_floor_cell_seen_leaves_no_frontier_and_the_strategy_gives_up():
     assert search.candidates(ep, "apple_0") == ()
     with pytest.raises(ValueError, match="range_m"):
         FrontierConfig(range_m=0.0)
+
+
+def test_a_frontier_look_counts_one_search_attempt_per_goal_the_exploration_policy_would_issue():
+    search = FrontierSearch(FrontierConfig(attempt_m=6.25))
+    assert [search.attempts(d) for d in (0.0, 3.0, 6.25, 6.3, 14.0, 40.0)] == [1, 1, 1, 2, 3, 7]
+    with pytest.raises(ValueError, match="attempt_m"):
+        FrontierConfig(attempt_m=0.0)
+
+
+def test_eod_counts_a_steps_attempts_and_n_steps_counts_the_step_once():
+    from mopor_maniskill.eval.records import EpisodeOutcome, StepRecord
+
+    out = EpisodeOutcome(unseen_start=frozenset({"apple_0", "mug_0"}))
+    out.steps = [StepRecord(0, "search", "apple_0", "frontier 1.00,2.00", True, "", 14.0, ("apple_0",), attempts=3),
+                 StepRecord(1, "pick-place", "apple_0", "goal", True, "", 5.0),
+                 StepRecord(2, "search", "mug_0", "kitchen_0/fridge_0", True, "", 4.0, ("mug_0",))]
+    assert out.n_search_attempts == 4 and out.n_steps == 3
