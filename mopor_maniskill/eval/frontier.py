@@ -9,15 +9,17 @@ along the floor from the camera out to the farthest point seen below :attr:`Fron
 cell next to an unseen one; frontier cells that touch form a frontier, and one of fewer than
 :attr:`FrontierConfig.min_frontier_cells` cells is ignored. While objects are unseen and nothing
 seen is left to move, the next step drives to the nearest frontier by geodesic distance (its
-nearest reachable cell) and looks round there (:func:`~mopor_maniskill.skills.search.look_around`);
-whatever comes into view is rearranged before the next frontier is chosen (the paper's greedy
-exploration, interleaved with rearrangement). Exploration ends when no frontier is left or after
+nearest reachable cell) and looks round there (:func:`~mopor_maniskill.skills.search.look_around`).
+As the paper's Ours-GE, which "explicitly explores the entire apartment", the looks come before
+any rearranging, while objects are unseen and a frontier is left; with
+:attr:`FrontierConfig.interleave` whatever has come into view is rearranged before the next
+frontier is chosen. Exploration ends when no frontier is left or after
 :attr:`FrontierConfig.max_looks` looks. After a look the cells within
 :attr:`FrontierConfig.done_radius_m` of its target count as seen, so a spot the base could not
 show from where it stopped is not chosen again. A look is one step; it counts as many search
-attempts (EOD's N_SV̄) as goals a goal-issuing exploration policy would have generated on its
-drive, one per :attr:`FrontierConfig.attempt_m` metres (the paper's count for its exploration
-baseline).
+attempts (EOD's N_SV̄) as goals Active Neural SLAM's global policy would have issued over its
+drive and its turns (the paper's count for its exploration baseline; see
+:attr:`FrontierConfig.goal_every_steps`).
 """
 
 from __future__ import annotations
@@ -57,17 +59,28 @@ class FrontierConfig:
     """Frontier looks per episode at most."""
     done_radius_m: float = 0.75
     """After a look at a frontier, its cells this close to the target count as seen."""
-    attempt_m: float = 6.25
-    """Metres of driving that count as one search attempt of a look (EOD's N_SV̄). The paper
-    counts each location its exploration policy generates, or each set of its navigation steps,
-    as an attempt; Active Neural SLAM's global policy issues a new goal every 25 steps of
-    0.25 m, so a drive of d metres to a frontier counts ``max(1, ceil(d / attempt_m))``."""
+    interleave: bool = False
+    """False (the paper's Ours-GE, which "explicitly explores the entire apartment"): while
+    objects are unseen and a frontier is left, the next step is a frontier look, before any
+    rearranging. True (a variant): what has come into view is rearranged before the next
+    frontier is chosen."""
+    forward_step_m: float = 0.25
+    """The low-level forward step of the exploration policy the attempts are counted in
+    (Active Neural SLAM, in Habitat: 0.25 m)."""
+    turn_step_deg: float = 10.0
+    """Its low-level turn (10 degrees)."""
+    goal_every_steps: int = 25
+    """Its global policy issues a new goal every this many low-level steps. The paper counts
+    "each newly generated location or a set of navigational steps from the exploration policy"
+    as a search attempt (EOD's N_SV̄): a look that drove d metres and turned a degrees counts
+    ``max(1, ceil((d / forward_step_m + a / turn_step_deg) / goal_every_steps))``."""
 
     def __post_init__(self):
-        for name in ("range_m", "max_height_m", "done_radius_m", "attempt_m"):
+        for name in ("range_m", "max_height_m", "done_radius_m", "forward_step_m", "turn_step_deg"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"FrontierConfig.{name} must be > 0, got {getattr(self, name)!r}")
-        for name in ("column_stride", "row_stride", "min_frontier_cells", "headings", "max_looks"):
+        for name in ("column_stride", "row_stride", "min_frontier_cells", "headings", "max_looks",
+                     "goal_every_steps"):
             if getattr(self, name) < 1:
                 raise ValueError(f"FrontierConfig.{name} must be >= 1, got {getattr(self, name)!r}")
 
@@ -225,10 +238,12 @@ class FrontierSearch:
         return positions
 
     def exploration_step(self, episode, unseen: Sequence[str]):
-        """A frontier look while objects are unseen and none in view is left to move."""
+        """A frontier look while objects are unseen (with ``interleave``: and none in view is left
+        to move)."""
         if not unseen or self.exhausted(episode):
             return None
-        if any(o.status == "visible" and o.object_id not in episode.abandoned for o in episode.wm.objects):
+        if self.config.interleave and any(o.status == "visible" and o.object_id not in episode.abandoned
+                                          for o in episode.wm.objects):
             return None  # rearrange what came into view first
         return Search(unseen[0], self._anchor(episode, self.target(episode)))
 
@@ -241,10 +256,13 @@ class FrontierSearch:
         results = look_around(episode.ctx, xy, sought, headings=self.config.headings)
         self.area.mark_seen_near(xy, self.config.done_radius_m)
         self._target_views = -1
+        turned = 360.0 * (self.config.headings - 1) / self.config.headings  # the look round
         return SearchLook(results, f"frontier {xy[0]:.2f},{xy[1]:.2f}", None,
-                          attempts=self.attempts(sum(r.traversal_m for r in results)))
+                          attempts=self.attempts(sum(r.traversal_m for r in results), turned))
 
-    def attempts(self, driven_m: float) -> int:
-        """The search attempts a look that drove ``driven_m`` metres counts (see
-        :attr:`FrontierConfig.attempt_m`)."""
-        return max(1, math.ceil(driven_m / self.config.attempt_m - 1e-9))
+    def attempts(self, driven_m: float, turned_deg: float) -> int:
+        """The search attempts a look that drove ``driven_m`` metres and turned ``turned_deg``
+        degrees counts (see :attr:`FrontierConfig.goal_every_steps`)."""
+        cfg = self.config
+        steps = driven_m / cfg.forward_step_m + turned_deg / cfg.turn_step_deg
+        return max(1, math.ceil(steps / cfg.goal_every_steps - 1e-9))

@@ -105,7 +105,7 @@ register(Method("ours-rgbd", "rgbd", "uodm-belief", "dsg-cql",
                 "ours with the simulator's segmentation labels (boxes from depth): ours before the learned detector"))
 register(Method("ours-rs", "learned", "random-a1", "dsg-cql", "ours with uniformly random receptacle search"))
 register(Method("ours-ge", "learned", "frontier", "dsg-cql",
-                "ours with frontier exploration instead of UODM, interleaved with rearranging; never opens a receptacle"))
+                "ours with frontier exploration instead of UODM, before any rearranging; never opens a receptacle"))
 register(Method("ours-prior", "learned", "prior-belief", "dsg-cql",
                 "ours with UODM replaced by the object-blind receptacle prior (Housekeep train means)"))
 register(Method("ours-hp", "learned", "uodm-belief", "hp", "ours with the greedy planner (agent->object + object->goal)"))

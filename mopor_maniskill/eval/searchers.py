@@ -17,7 +17,9 @@ may take over the step while it explores (the coverage baseline), and executes a
   it is), ``prior`` and ``random``; a search runs its looks to the end and the receptacle
   searched leaves every candidate list;
 - ``frontier`` (``ours-ge``): frontier exploration of the current state on the agent's own map,
-  interleaved with rearrangement, never opening anything (the paper's Ours-GE; :mod:`.frontier`);
+  before any rearranging, never opening anything (the paper's Ours-GE; :mod:`.frontier`);
+  ``frontier-interleaved`` (method :data:`OURS_GE_INTERLEAVED`) rearranges what has come into
+  view before the next frontier;
 - ``coverage``: before any rearranging, a greedy tour of viewpoints (room centres, then a point
   in front of every receptacle), looking around at each, never opening anything (Ours-GE until
   the frontier exploration; much stronger than the paper's, being aimed at the receptacles);
@@ -50,7 +52,7 @@ from mopor_maniskill.core.world_model import SkillResult
 from mopor_maniskill.skills.scene import stand_candidates
 from mopor_maniskill.skills.search import look_around, search_receptacle
 
-from .frontier import FrontierSearch
+from .frontier import FrontierConfig, FrontierSearch
 from .methods import Method, MethodError, load_object
 
 __all__ = [
@@ -81,7 +83,7 @@ class SearchLook:
     record), the receptacle it searched (None for a look that searched no single receptacle:
     no try is counted and nothing is called empty), whether a stand in front of it was reached,
     and the search attempts it counts (N_SV̄ of EOD: 1 for a receptacle searched; a frontier
-    look counts more, see :attr:`~mopor_maniskill.eval.frontier.FrontierConfig.attempt_m`)."""
+    look counts more, see :attr:`~mopor_maniskill.eval.frontier.FrontierConfig.goal_every_steps`)."""
 
     results: list[SkillResult]
     target: str
@@ -550,6 +552,7 @@ _SEARCHERS: dict[str, Callable[[], SearchStrategy]] = {
     "random": partial(RandomSearch, algorithm1=False),
     "prior": partial(PriorSearch, order="rank", algorithm1=False),  # as uodm
     "frontier": FrontierSearch,
+    "frontier-interleaved": partial(FrontierSearch, FrontierConfig(interleave=True)),
     "coverage": CoverageSearch,
     "oracle": FullKnowledge,
 }
@@ -585,6 +588,9 @@ OURS_V0 = Method("ours-v0", "rgbd", "uodm", "dsg-cql",
                  "ours as results/table1-seed53 ran it: UODM's top rank first, looks to the end, no belief")
 OURS_RS_V0 = Method("ours-rs-v0", "rgbd", "random", "dsg-cql",
                     "ours-rs as results/table1-seed53 ran it: a random order, looks to the end, no belief")
+OURS_GE_INTERLEAVED = Method("ours-ge-interleaved", "learned", "frontier-interleaved", "dsg-cql",
+                             "ours-ge rearranging what comes into view before the next frontier "
+                             "(the frontier exploration's first form)")
 OURS_GE_TOUR = Method("ours-ge-tour", "rgbd", "coverage", "dsg-cql",
                       "ours-ge before the frontier exploration: a tour of room centres and a stand in front of "
                       "every receptacle, before any rearranging; never opens a receptacle")

@@ -75,7 +75,7 @@ def _episode(grid, pose, objects=()):
                            wm=SimpleNamespace(objects=tuple(objects)))
 
 
-def test_the_strategy_goes_to_the_nearest_frontier_and_rearranges_what_it_sees_first():
+def test_the_strategy_goes_to_the_nearest_frontier():
     grid = _room()
     ep = _episode(grid, (2.0, 2.0, 0.0))
     search = FrontierSearch()
@@ -89,12 +89,25 @@ def test_the_strategy_goes_to_the_nearest_frontier_and_rearranges_what_it_sees_f
     assert search.receptacle_positions(ep, {})["living_room_0/sofa_0"] == xy
     step = search.exploration_step(ep, ["apple_0"])
     assert step is not None and step.object_id == "apple_0"
-    seen_mug = SimpleNamespace(object_id="mug_0", status="visible")
-    ep.wm = SimpleNamespace(objects=(seen_mug,))
-    assert search.exploration_step(ep, ["apple_0"]) is None  # the mug in view is moved first
-    ep.abandoned.add("mug_0")
-    assert search.exploration_step(ep, ["apple_0"]) is not None
     assert search.exploration_step(ep, []) is None
+
+
+def test_the_papers_ge_explores_before_rearranging_and_the_interleaved_one_moves_what_it_sees_first():
+    grid = _room()
+    seen_mug = SimpleNamespace(object_id="mug_0", status="visible")
+
+    def started(config):
+        search, ep = FrontierSearch(config), _episode(grid, (2.0, 2.0, 0.0), objects=(seen_mug,))
+        search.start(ep)
+        search.area.add_view(_frame_facing_x((2.0, 2.0), wall_x=7.9))
+        return search, ep
+
+    paper, ep = started(FrontierConfig())
+    assert paper.exploration_step(ep, ["apple_0"]) is not None  # the mug waits until the exploration is over
+    interleaved, ep = started(FrontierConfig(interleave=True))
+    assert interleaved.exploration_step(ep, ["apple_0"]) is None  # the mug in view is moved first
+    ep.abandoned.add("mug_0")
+    assert interleaved.exploration_step(ep, ["apple_0"]) is not None
 
 
 def test_every_floor_cell_seen_leaves_no_frontier_and_the_strategy_gives_up():
@@ -110,10 +123,13 @@ def test_every_floor_cell_seen_leaves_no_frontier_and_the_strategy_gives_up():
 
 
 def test_a_frontier_look_counts_one_search_attempt_per_goal_the_exploration_policy_would_issue():
-    search = FrontierSearch(FrontierConfig(attempt_m=6.25))
-    assert [search.attempts(d) for d in (0.0, 3.0, 6.25, 6.3, 14.0, 40.0)] == [1, 1, 1, 2, 3, 7]
-    with pytest.raises(ValueError, match="attempt_m"):
-        FrontierConfig(attempt_m=0.0)
+    search = FrontierSearch()  # a goal every 25 steps of 0.25 m or 10 degrees
+    assert [search.attempts(d, 0.0) for d in (0.0, 3.0, 6.25, 6.3, 14.0)] == [1, 1, 1, 2, 3]
+    assert search.attempts(0.0, 315.0) == 2 and search.attempts(6.25, 315.0) == 3  # the look round's turns
+    with pytest.raises(ValueError, match="forward_step_m"):
+        FrontierConfig(forward_step_m=0.0)
+    with pytest.raises(ValueError, match="goal_every_steps"):
+        FrontierConfig(goal_every_steps=0)
 
 
 def test_eod_counts_a_steps_attempts_and_n_steps_counts_the_step_once():
