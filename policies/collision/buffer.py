@@ -282,7 +282,7 @@ class BufferSpace:
                 mu = pts[draw[elite[0]]]
             else:  # everything drawn was invalid: the neighbourhood of mu is taken, look wider
                 std = std * 2.0
-            if time.perf_counter() - t0 > cfg.time_budget_s:
+            if cfg.time_budget_s is not None and time.perf_counter() - t0 > cfg.time_budget_s:
                 break
         if best_cell < 0:
             return BufferResult.not_found(

@@ -26,9 +26,10 @@ class CEMConfig:
     """M_f <= N_f: best cells the Gaussian is refitted to."""
     max_iterations: int = 8
     """CEM iterations per buffer search (the deterministic bound)."""
-    time_budget_s: float = 0.1
-    """Wall-clock cap per buffer search; CEM stops early when it is spent (a safety bound: with the
-    defaults a search takes a few ms, so results stay seed-deterministic)."""
+    time_budget_s: float | None = None
+    """Optional wall-clock cap per buffer search (CEM stops early when it is spent). None, the
+    default: only ``max_iterations`` bounds it, so the buffers depend on the seed alone. A cap
+    makes them depend on the machine's load: a loaded core can cut a search short."""
     init_std_m: float = 0.2
     """Standard deviation (per axis, metres) of the first Gaussian, centred on the target. The
     defaults (N_f=96, M_f=12, 8 iterations, 0.2 m) were picked on synthetic seeds 0-29 of
@@ -59,7 +60,9 @@ class CEMConfig:
             )
         if self.max_iterations < 1:
             raise ValueError(f"CEMConfig.max_iterations must be >= 1, got {self.max_iterations}")
-        for name in ("time_budget_s", "init_std_m", "min_std_m"):
+        if self.time_budget_s is not None and not (self.time_budget_s > 0 and math.isfinite(self.time_budget_s)):
+            raise ValueError(f"CEMConfig.time_budget_s must be a positive number or None, got {self.time_budget_s!r}")
+        for name in ("init_std_m", "min_std_m"):
             v = getattr(self, name)
             if not (v > 0 and math.isfinite(v)):
                 raise ValueError(f"CEMConfig.{name} must be a positive number, got {v!r}")

@@ -220,9 +220,25 @@ def test_same_seed_same_buffers():
     assert a.resolved_goals() == b.resolved_goals()
 
 
+def test_buffers_do_not_depend_on_how_loaded_the_machine_is(monkeypatch):
+    """A buffer search on a starved core (here: a clock that jumps a second per reading) finds
+    the buffers an idle one finds; only an explicit ``time_budget_s`` may cut it short."""
+    import mopor_maniskill.policies.collision.buffer as buffer_mod
+
+    scene = random_scene(7, n_objects=16, n_swaps=3, n_blocked=2, n_receptacles=6, floor_m=(7.0, 6.0))
+    idle = resolve_collisions(scene.objects, scene.grid, seed=3).resolved_goals()
+    clock = iter(range(10**9))
+    monkeypatch.setattr(buffer_mod.time, "perf_counter", lambda: float(next(clock)))
+    assert resolve_collisions(scene.objects, scene.grid, seed=3).resolved_goals() == idle
+    capped = resolve_collisions(scene.objects, scene.grid, seed=3, config=CEMConfig(time_budget_s=0.5))
+    assert capped.resolved_goals() != idle  # the cap stops every search after one iteration
+
+
 def test_bad_config_is_rejected():
     with pytest.raises(ValueError, match="n_elite"):
         CEMConfig(n_samples=8, n_elite=9)
+    with pytest.raises(ValueError, match="time_budget_s"):
+        CEMConfig(time_budget_s=0.0)
     with pytest.raises(ValueError, match="footprint_mode"):
         CEMConfig(footprint_mode="circle")
 
