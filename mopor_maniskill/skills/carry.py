@@ -190,9 +190,12 @@ def carry(run: SkillRun, oid: str, dst: tuple[str, str], target_fn, yaw: float) 
         raise
     if opened:
         try:
-            # step back out of the door's swing (the place stand is closer than the door is wide)
+            # step back out of the door's swing (the place stand is closer than the door is wide);
+            # where the stand cannot be reached (an island or a wall behind it) the close is tried
+            # from where the back-off stopped: a door left open there walled in the base between
+            # it and the island for every later step (multi-10-po seed 2727 episode 2, every method)
             stand = open_stand_distance(ctx.spec.receptacle(dst[0]))
-            run.do(navigate_round_doors(ctx, dst[0], stand, sought))
+            run.do_soft(navigate_round_doors(ctx, dst[0], stand, sought))
             if not run.do_soft(close_receptacle(ctx, dst[0], joint=opened)):
                 # the base still stood in the swing: back off further, staying within reach, and retry
                 run.do(navigate_round_doors(ctx, dst[0], min(stand + 0.4, REACH_M - 0.1), sought))

@@ -72,6 +72,21 @@ def test_a_stalled_close_is_retried_from_further_back(fake_skills):
     assert state.calls[-5:] == ["place", "navigate", "close", "navigate", "close"]
 
 
+def test_a_back_off_that_stops_short_still_tries_the_close_from_where_it_stopped(fake_skills, monkeypatch):
+    state, run = fake_skills
+    drives = []
+
+    def back_off(ctx, rid, distance_m, sought=()):
+        drives.append(distance_m)
+        state.calls.append("back off")
+        return SkillResult("navigate", len(drives) > 1, "" if len(drives) > 1 else "stopped 0.44 m short",
+                           status=None if len(drives) > 1 else SkillStatus.NAV_SHORT)
+
+    monkeypatch.setattr(carry, "navigate_round_doors", back_off)
+    assert _carry(run) == ""
+    assert state.calls[-3:] == ["place", "back off", "close"]
+
+
 def test_close_failure_after_place_leaves_the_door_open_not_the_carry_failed(fake_skills):
     state, run = fake_skills
     state.close_ok = [False]
