@@ -7,9 +7,9 @@ Neural SLAM) and never opens a receptacle. Here the agent keeps, on its own occu
 along the floor from the camera out to the farthest point seen below :attr:`FrontierConfig.max_height_m`
 (at most :attr:`FrontierConfig.range_m` away) count as seen. A *frontier* cell is a seen floor
 cell next to an unseen one; frontier cells that touch form a frontier, and one of fewer than
-:attr:`FrontierConfig.min_frontier_cells` cells is ignored. While objects are unseen and nothing
-seen is left to move, the next step drives to the nearest frontier by geodesic distance (its
-nearest reachable cell) and looks round there (:func:`~mopor_maniskill.skills.search.look_around`).
+:attr:`FrontierConfig.min_frontier_cells` cells is ignored. While objects are unseen, the next
+step drives to the nearest frontier by geodesic distance (its nearest reachable cell) and looks
+round there (:func:`~mopor_maniskill.skills.search.look_around`).
 As the paper's Ours-GE, which "explicitly explores the entire apartment", the looks come before
 any rearranging, while objects are unseen and a frontier is left; with
 :attr:`FrontierConfig.interleave` whatever has come into view is rearranged before the next

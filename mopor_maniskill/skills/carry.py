@@ -192,8 +192,7 @@ def carry(run: SkillRun, oid: str, dst: tuple[str, str], target_fn, yaw: float) 
         try:
             # step back out of the door's swing (the place stand is closer than the door is wide);
             # where the stand cannot be reached (an island or a wall behind it) the close is tried
-            # from where the back-off stopped: a door left open there walled in the base between
-            # it and the island for every later step (multi-10-po seed 2727 episode 2, every method)
+            # from where the back-off stopped, since a door left open walls in the drives after it
             stand = open_stand_distance(ctx.spec.receptacle(dst[0]))
             run.do_soft(navigate_round_doors(ctx, dst[0], stand, sought))
             if not run.do_soft(close_receptacle(ctx, dst[0], joint=opened)):

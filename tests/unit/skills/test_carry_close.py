@@ -73,6 +73,9 @@ def test_a_stalled_close_is_retried_from_further_back(fake_skills):
 
 
 def test_a_back_off_that_stops_short_still_tries_the_close_from_where_it_stopped(fake_skills, monkeypatch):
+    """Regression: on multi-10-po seed 2727 episode 2 a kitchen island stood behind the close
+    stand of a cabinet; the door was left open and walled every method's base in against the
+    island, the oracle's too."""
     state, run = fake_skills
     drives = []
 
