@@ -322,14 +322,13 @@ def detect_learned(frame: CameraFrame, config: PerceptionConfig) -> list[Detecti
     :func:`split_instances` over the pixels whose kind is confident, each with the most probable
     class of its kind (``instance_by='kind-class'``; see :func:`kind_classes`), or over the
     pixels whose class is (``'class'``). Reads only the frame's RGB, depth and camera."""
-    from .segnet import load_segnet, segment
+    from .segnet import kind_class_labels, load_segnet, segment
 
     net = load_segnet(config.weights or None)
-    seg = segment(net, frame)
     if config.instance_by == "class":
+        seg = segment(net, frame)
         return split_instances(frame, seg.classes, config, seg.confidence)
-    return split_instances(frame, kind_classes(seg.kinds, seg.logits, seg.kind_confidence, config.min_confidence),
-                           config)
+    return split_instances(frame, kind_class_labels(net, frame, config.min_confidence), config)
 
 
 def kind_classes(kinds: np.ndarray, scores: np.ndarray, confidence: np.ndarray, min_confidence: float) -> np.ndarray:

@@ -21,8 +21,8 @@ from torch.nn import functional as F
 from .classes import CLASS_NAMES, FIRST_RECEPTACLE, N_CLASSES
 from .frames import CameraFrame
 
-__all__ = ["SHIPPED_WEIGHTS", "SegNet", "SegNetError", "Segmentation", "frame_input", "load_segnet", "read_segnet",
-           "segment"]
+__all__ = ["SHIPPED_WEIGHTS", "SegNet", "SegNetError", "Segmentation", "frame_input", "kind_class_labels",
+           "kind_class_labels_of_logits", "load_segnet", "read_segnet", "segment"]
 
 SHIPPED_WEIGHTS = Path(__file__).parent / "weights" / "segnet.pt"
 MAX_DEPTH_M = 8.0
@@ -98,12 +98,10 @@ class Segmentation:
     logits: np.ndarray
 
 
-def segment(net: SegNet, frame: CameraFrame) -> Segmentation:
-    """Classes of every pixel of ``frame`` (needs its RGB); sides must be multiples of 16. The
-    head runs as one product over pixel rows, so every per-pixel reduction over the classes
-    reads contiguous memory (a softmax over the channel axis of the logits image took a third
-    of a frame's time), and the softmax is never normalised class by class: the kinds need
-    only its sums."""
+def _pixel_logits(net: SegNet, frame: CameraFrame) -> torch.Tensor:
+    """The head's logits of every pixel, (H * W) x classes, row-major pixels. The head runs as one
+    product over pixel rows, so every per-pixel reduction over the classes reads contiguous
+    memory (a softmax over the channel axis of the logits image took a third of a frame's time)."""
     if frame.rgb is None:
         raise SegNetError("the learned segmenter needs the frame's RGB (obs_mode rgb+depth+segmentation)")
     h, w = frame.shape
@@ -111,17 +109,72 @@ def segment(net: SegNet, frame: CameraFrame) -> Segmentation:
         raise SegNetError(f"frame sides must be multiples of 16, got {h} x {w}")
     with torch.inference_mode():
         f = net.features(frame_input(frame.rgb, frame.depth_m).contiguous(memory_format=torch.channels_last))[0]
-        logits = F.linear(f.permute(1, 2, 0).reshape(h * w, f.shape[0]),
-                          net.head.weight.reshape(net.head.weight.shape[0], -1), net.head.bias)
+        return F.linear(f.permute(1, 2, 0).reshape(h * w, f.shape[0]),
+                        net.head.weight.reshape(net.head.weight.shape[0], -1), net.head.bias)
+
+
+def _kinds(logits: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(top class, its probability, most probable kind, that kind's probability) per row of
+    ``logits``. The softmax is never normalised class by class: the kinds need only its sums."""
+    with torch.inference_mode():
         top, cls = logits.max(1, keepdim=True)
         e = (logits - top).exp_()  # in place: out of place, a fresh 7 MB buffer a frame took 4x as long
         per_kind = torch.stack([e[:, 0], e[:, 1:FIRST_RECEPTACLE].sum(1), e[:, FIRST_RECEPTACLE:].sum(1)], 1)
         total = per_kind.sum(1)
         kconf, kind = (per_kind / total[:, None]).max(1)
-        conf = 1.0 / total  # the top class's exp is 1
-    shape = (h, w)
-    return Segmentation(cls[:, 0].numpy().astype(np.int64).reshape(shape), conf.numpy().reshape(shape),
+        return cls[:, 0], 1.0 / total, kind, kconf  # the top class's exp is 1
+
+
+def segment(net: SegNet, frame: CameraFrame) -> Segmentation:
+    """Classes of every pixel of ``frame`` (needs its RGB); sides must be multiples of 16."""
+    logits = _pixel_logits(net, frame)
+    cls, conf, kind, kconf = _kinds(logits)
+    shape = frame.shape
+    return Segmentation(cls.numpy().astype(np.int64).reshape(shape), conf.numpy().reshape(shape),
                         kind.numpy().astype(np.int64).reshape(shape), kconf.numpy().reshape(shape), logits.numpy())
+
+
+_KIND_SIZES = np.array([1.0, FIRST_RECEPTACLE - 1.0, N_CLASSES - FIRST_RECEPTACLE])
+"""Classes per kind (background, object, receptacle)."""
+_BOUND_MARGIN = 1e-5
+"""How far a bound must clear a threshold to decide a pixel without the softmax (float32's
+rounding of the exact figure is ~1e-7)."""
+
+
+def kind_class_labels(net: SegNet, frame: CameraFrame, min_confidence: float) -> np.ndarray:
+    """``detect.kind_classes(seg.kinds, seg.logits, seg.kind_confidence, min_confidence)`` of
+    ``seg = segment(net, frame)``: the same labels, at a fraction of the head's cost. What ``ours``
+    labels a frame with.
+
+    A kind's probability lies between its best class's and ``n`` times that (``n`` its classes),
+    so the best logit of each kind bounds every kind's probability: a pixel whose leading kind has
+    at least ``max(min_confidence, 0.5)`` by the lower bound is that kind and confident, one whose
+    kinds all fall below ``min_confidence`` by the upper bound is unlabelled, and only the rest
+    (~2% of the pixels of an exploration's frames) have their softmax summed per kind, as
+    :func:`segment` does."""
+    return kind_class_labels_of_logits(_pixel_logits(net, frame), min_confidence).reshape(frame.shape)
+
+
+def kind_class_labels_of_logits(logits: torch.Tensor, min_confidence: float) -> np.ndarray:
+    """:func:`kind_class_labels` of pixel logits ((H * W) x classes): one label per row."""
+    lg = logits.numpy()
+    rows = np.arange(len(lg))
+    best_obj = lg[:, 1:FIRST_RECEPTACLE].argmax(1)
+    best_rec = lg[:, FIRST_RECEPTACLE:].argmax(1)
+    lead = np.stack([lg[:, 0], lg[rows, 1 + best_obj], lg[rows, FIRST_RECEPTACLE + best_rec]], 1).astype(np.float64)
+    kind = lead.argmax(1)
+    e = np.exp(lead - lead.max(1, keepdims=True))
+    ne = e * _KIND_SIZES
+    lead_lower = 1.0 / (ne.sum(1) - ne[rows, kind] + 1.0)
+    upper = ne / (ne + e.sum(1, keepdims=True) - e)
+    ok = lead_lower >= max(min_confidence, 0.5) + _BOUND_MARGIN
+    unclear = np.flatnonzero(~ok & (upper >= min_confidence - _BOUND_MARGIN).any(1))
+    if len(unclear):
+        _, _, k, kconf = _kinds(logits[torch.from_numpy(unclear)])
+        kind[unclear] = k.numpy()
+        ok[unclear] = kconf.numpy() >= min_confidence
+    out = np.where(kind == 1, 1 + best_obj, np.where(kind == 2, FIRST_RECEPTACLE + best_rec, 0))
+    return np.where(ok, out, 0).astype(np.int64)
 
 
 _LOADED: dict[str, SegNet] = {}

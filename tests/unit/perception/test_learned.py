@@ -169,6 +169,50 @@ def test_segment_reads_the_softmax_of_the_network(weights):
     assert np.array_equal(seg.kinds, per_kind.argmax(0)) and np.allclose(seg.kind_confidence, per_kind.max(0), atol=1e-5)
 
 
+def test_kind_class_labels_are_the_kind_classes_of_the_softmax(weights):
+    from mopor_maniskill.perception.detect import kind_classes
+    from mopor_maniskill.perception.segnet import kind_class_labels
+
+    net = load_segnet(weights)
+    rng = np.random.default_rng(5)
+    for i in range(2):
+        depth = rng.uniform(0.5, 6.0, (H, W))
+        depth[: 8 * i] = 0.0  # no return
+        f = frame(depth, rgb=rng.integers(0, 255, (H, W, 3)).astype(np.uint8))
+        seg = segment(net, f)
+        for t in (0.0, 0.4, 0.95):
+            assert np.array_equal(kind_class_labels(net, f, t),
+                                  kind_classes(seg.kinds, seg.logits, seg.kind_confidence, t)), (i, t)
+
+
+def test_labels_decided_by_bounds_on_the_kinds_are_those_of_the_full_softmax(monkeypatch):
+    """What ``ours`` labels a frame with decides most pixels by bounds on the kinds' summed
+    probabilities (the full softmax only where they do not decide): the labels are exactly those
+    of the full softmax, at every threshold, for peaked and soft logits and near-ties of kinds."""
+    from mopor_maniskill.perception import segnet as sn
+    from mopor_maniskill.perception.classes import FIRST_RECEPTACLE
+    from mopor_maniskill.perception.detect import kind_classes
+
+    exact_rows = []
+    full_softmax = sn._kinds
+    monkeypatch.setattr(sn, "_kinds", lambda lg: exact_rows.append(len(lg)) or full_softmax(lg))
+    rng = np.random.default_rng(11)
+    n = 4000
+    logits = rng.normal(0.0, 1.0, (n, N_CLASSES)) * rng.choice([0.3, 3.0, 100.0], (n, 1), p=[0.15, 0.15, 0.7])  # soft to peaked
+    tie = rng.random(n) < 0.1  # an object class and a receptacle class within a hair of each other
+    logits[tie, 3] = logits[tie].max(1) + 5.0
+    logits[tie, FIRST_RECEPTACLE + 2] = logits[tie, 3] - rng.uniform(0, 1e-3, tie.sum())
+    logits = torch.as_tensor(logits, dtype=torch.float32)
+    _, _, kinds, kconf = full_softmax(logits)
+    for t in (0.0, 0.3, 0.4, 0.5, 0.6, 0.95, 1.0):
+        exact_rows.clear()
+        got = sn.kind_class_labels_of_logits(logits, t)
+        want = kind_classes(kinds.numpy(), logits.numpy(), kconf.numpy(), t)
+        assert np.array_equal(got, want), t
+        if 0.0 < t < 1.0:
+            assert 0 < sum(exact_rows) < n / 2, "most rows by the bounds, the near-ties by the softmax"
+
+
 def test_dataset_balance_makes_a_rare_category_a_crop_centre_as_often_as_a_common_one():
     from mopor_maniskill.perception.segnet_train import Frames, _batch, frames_by_category
 
