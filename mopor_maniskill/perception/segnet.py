@@ -161,20 +161,28 @@ def kind_class_labels_of_logits(logits: torch.Tensor, min_confidence: float) -> 
     rows = np.arange(len(lg))
     best_obj = lg[:, 1:FIRST_RECEPTACLE].argmax(1)
     best_rec = lg[:, FIRST_RECEPTACLE:].argmax(1)
-    lead = np.stack([lg[:, 0], lg[rows, 1 + best_obj], lg[rows, FIRST_RECEPTACLE + best_rec]], 1).astype(np.float64)
-    kind = lead.argmax(1)
-    e = np.exp(lead - lead.max(1, keepdims=True))
-    ne = e * _KIND_SIZES
-    lead_lower = 1.0 / (ne.sum(1) - ne[rows, kind] + 1.0)
-    upper = ne / (ne + e.sum(1, keepdims=True) - e)
-    ok = lead_lower >= max(min_confidence, 0.5) + _BOUND_MARGIN
-    unclear = np.flatnonzero(~ok & (upper >= min_confidence - _BOUND_MARGIN).any(1))
+    lead = (lg[:, 0], lg[rows, 1 + best_obj], lg[rows, FIRST_RECEPTACLE + best_rec])  # best logit per kind
+    top = np.maximum(np.maximum(lead[0], lead[1]), lead[2])
+    e = [np.exp(v - top) for v in lead]  # the leading kind's is 1
+    ne = [n * v for n, v in zip(_KIND_SIZES, e)]
+    sum_e, sum_ne = e[0] + e[1] + e[2], ne[0] + ne[1] + ne[2]
+    kind = np.where(e[1] == 1.0, 1, np.where(e[2] == 1.0, 2, 0))
+    # the leading kind's probability is at least 1 / (1 + the others' n * e), each kind's at most
+    # its n * e / (its n * e + the others' e)
+    ok = sum_ne - _KIND_SIZES[kind] + 1.0 <= 1.0 / (max(min_confidence, 0.5) + _BOUND_MARGIN)
+    floor = min_confidence - _BOUND_MARGIN
+    maybe = (ne[0] >= floor * (ne[0] + sum_e - e[0])) | (ne[1] >= floor * (ne[1] + sum_e - e[1])) | \
+        (ne[2] >= floor * (ne[2] + sum_e - e[2]))
+    unclear = np.flatnonzero(maybe & ~ok)
     if len(unclear):
         _, _, k, kconf = _kinds(logits[torch.from_numpy(unclear)])
         kind[unclear] = k.numpy()
         ok[unclear] = kconf.numpy() >= min_confidence
-    out = np.where(kind == 1, 1 + best_obj, np.where(kind == 2, FIRST_RECEPTACLE + best_rec, 0))
-    return np.where(ok, out, 0).astype(np.int64)
+    out = np.zeros(len(lg), dtype=np.int64)
+    obj, rec = np.flatnonzero(ok & (kind == 1)), np.flatnonzero(ok & (kind == 2))
+    out[obj] = 1 + best_obj[obj]
+    out[rec] = FIRST_RECEPTACLE + best_rec[rec]
+    return out
 
 
 _LOADED: dict[str, SegNet] = {}
