@@ -14,6 +14,7 @@ is a cheap lower bound.
 from __future__ import annotations
 
 import itertools
+import math
 import time
 from dataclasses import dataclass, replace
 
@@ -147,8 +148,19 @@ def held_karp(problem: ChainProblem) -> tuple[float, list[int]]:
     return total, order[::-1]
 
 
-def ortools_atsp(problem: ChainProblem, time_limit_s: float = 2.0, scale: float = 1000.0) -> tuple[float, list[int]]:
-    """OR-Tools routing on the open-path ATSP (guided local search), with precedences."""
+ORTOOLS_SOLUTION_LIMIT = 500
+"""Solutions the guided local search of :func:`ortools_atsp` visits before it stops: a bound that
+does not depend on how loaded the machine is, so a seeded episode's oracle is the same on any
+machine (a 2 s limit gave one problem different orders from run to run). On random problems of
+16-40 chains it finds what a 2 s limit finds on an idle machine, in 0.8-3.5 s; at 100 chains a
+1-3% shorter order, in ~15 s."""
+
+
+def ortools_atsp(problem: ChainProblem, time_limit_s: float | None = None, scale: float = 1000.0,
+                 solution_limit: int = ORTOOLS_SOLUTION_LIMIT) -> tuple[float, list[int]]:
+    """OR-Tools routing on the open-path ATSP (guided local search), with precedences; it stops
+    after ``solution_limit`` solutions, or ``time_limit_s`` of wall clock where given (then the
+    answer depends on the machine's speed and load)."""
     n = problem.n
     if n == 0:
         return 0.0, []
@@ -172,14 +184,16 @@ def ortools_atsp(problem: ChainProblem, time_limit_s: float = 2.0, scale: float 
     params = pywrapcp.DefaultRoutingSearchParameters()
     params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
     params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
-    params.time_limit.FromMilliseconds(int(time_limit_s * 1000))
+    params.solution_limit = int(solution_limit)
+    if time_limit_s is not None:
+        params.time_limit.FromMilliseconds(int(time_limit_s * 1000))
     routing.CloseModelWithParameters(params)
     initial = routing.ReadAssignmentFromRoutes([[j + 1 for j in greedy_order(problem)]], True)
     sol = routing.SolveFromAssignmentWithParameters(initial, params) if initial is not None else None
     if sol is None:
         sol = routing.SolveWithParameters(params)
     if sol is None:
-        raise PlanningStateError(f"ortools_atsp: no solution for {n} chains within {time_limit_s} s")
+        raise PlanningStateError(f"ortools_atsp: no solution for {n} chains (time limit {time_limit_s} s)")
     order = []
     idx = routing.Start(0)
     while not routing.IsEnd(idx):
@@ -222,18 +236,26 @@ def assignment_lower_bound(problem: ChainProblem) -> float:
     return float(m[r, c].sum())
 
 
-def solve(problem: ChainProblem, time_limit_s: float = 2.0) -> tuple[float, list[int]]:
-    """Held-Karp when small enough, OR-Tools otherwise."""
+def solve(problem: ChainProblem, time_limit_s: float | None = None) -> tuple[float, list[int]]:
+    """Held-Karp when small enough, OR-Tools otherwise (see :func:`ortools_atsp` for the limit)."""
     if problem.n <= HELD_KARP_MAX:
         return held_karp(problem)
     return ortools_atsp(problem, time_limit_s)
 
 
-def refine_order(order, cost, preds=(), time_limit_s: float = 5.0, max_segment: int = 3) -> tuple[float, list[int]]:
+REFINE_MAX_EVALUATIONS = 20000
+"""Order costs :func:`refine_order` evaluates at most (a multi-10 or multi-20 episode's refinement
+ends by itself after 400-1000)."""
+
+
+def refine_order(order, cost, preds=(), time_limit_s: float | None = None, max_segment: int = 3,
+                 max_evaluations: int = REFINE_MAX_EVALUATIONS) -> tuple[float, list[int]]:
     """Or-opt local search of a chain order under any order ``cost`` (a callable on a list of
     chain indices): move a run of up to ``max_segment`` chains, forwards or reversed, elsewhere
     while that lowers the cost and every chain still follows its ``preds`` (bitmasks), until no
-    move helps or ``time_limit_s`` runs out. Returns (cost, order); never worse than ``order``."""
+    move helps, ``max_evaluations`` costs have been evaluated, or ``time_limit_s`` of wall clock
+    runs out where given (then the answer depends on the machine's load). Returns (cost, order);
+    never worse than ``order``."""
     order = list(order)
     preds = tuple(preds) or (0,) * len(order)
 
@@ -246,13 +268,18 @@ def refine_order(order, cost, preds=(), time_limit_s: float = 5.0, max_segment: 
         return True
 
     best = float(cost(order))
-    t_end = time.perf_counter() + time_limit_s
+    evaluations = 1
+    t_end = math.inf if time_limit_s is None else time.perf_counter() + time_limit_s
+
+    def spent() -> bool:
+        return evaluations >= max_evaluations or time.perf_counter() >= t_end
+
     improved = True
-    while improved and time.perf_counter() < t_end:
+    while improved and not spent():
         improved = False
         n = len(order)
         for i, length in itertools.product(range(n), range(1, max_segment + 1)):
-            if i + length > n or time.perf_counter() >= t_end:
+            if i + length > n or spent():
                 continue
             seg, rest = order[i:i + length], order[:i] + order[i + length:]
             for k in range(len(rest) + 1):
@@ -260,7 +287,8 @@ def refine_order(order, cost, preds=(), time_limit_s: float = 5.0, max_segment: 
                     continue
                 for sg in ((seg, seg[::-1]) if length > 1 else (seg,)):
                     cand = rest[:k] + sg + rest[k:]
-                    if feasible(cand):
+                    if feasible(cand) and not spent():
+                        evaluations += 1
                         c = float(cost(cand))
                         if c < best - 1e-6:
                             best, order, improved = c, cand, True
@@ -292,7 +320,7 @@ SWAP_CHOICES_MAX = 16
 exactly when the problem is small enough for Held-Karp; beyond, the cheaper-detour member."""
 
 
-def oracle_solution(mdp, time_limit_s: float = 2.0) -> OracleSolution:
+def oracle_solution(mdp, time_limit_s: float | None = None) -> OracleSolution:
     """Optimal order for ``mdp`` from its start, knowing every object's true position.
 
     Swap pairs: one member goes to its buffer first. Which one is part of the optimum when the
@@ -368,7 +396,7 @@ class OraclePlanner:
 
     name = "oracle"
 
-    def __init__(self, mdp, time_limit_s: float = 2.0, route_cost=None, refine_time_s: float = 5.0):
+    def __init__(self, mdp, time_limit_s: float | None = None, route_cost=None, refine_time_s: float | None = None):
         """``route_cost(legs)``, where given: the metres an executor really drives for pick-place
         legs ``[(src, dst), ...]`` in that order (e.g. with the stand points its skills pick at
         run time); the optimal order under ``mdp.metric`` is then refined under it

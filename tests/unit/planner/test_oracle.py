@@ -86,6 +86,32 @@ def test_refine_order_improves_an_order_cost_and_keeps_precedences():
     assert refine_order([0, 1, 2, 3, 4], cost, (), time_limit_s=5.0) == (0.0, target)
 
 
+def test_the_oracle_beyond_held_karp_does_not_depend_on_the_clock(monkeypatch):
+    """Past Held-Karp the routing stops after a number of solutions (OR-Tools' own clock is not
+    Python's, so here it is only asked for the same answer twice) and the Or-opt refinement after
+    a number of order costs, never on the wall clock by default: a clock that jumps a minute per
+    reading (a machine loaded to a standstill) leaves the refinement's answer as it is."""
+    import time as real_time
+
+    from mopor_maniskill.policies.planner import oracle as oracle_module
+
+    p = _problem(5, 20, with_preds=True)
+    target = list(range(19, -1, -1))
+
+    def cost(order):
+        return float(sum(abs(order.index(j) - target.index(j)) for j in range(20)))
+
+    quiet = ortools_atsp(p), refine_order(list(range(20)), cost, p.preds)
+    ticks = iter(range(10 ** 9))
+    monkeypatch.setattr(oracle_module.time, "perf_counter", lambda: 60.0 * next(ticks))
+    assert (ortools_atsp(p), refine_order(list(range(20)), cost, p.preds)) == quiet
+    assert quiet[1][0] < cost(list(range(20)))
+    monkeypatch.setattr(oracle_module.time, "perf_counter", real_time.perf_counter)
+    few = refine_order(list(range(20)), cost, p.preds, max_evaluations=5)
+    assert few[0] > quiet[1][0], "the evaluation bound stops the refinement"
+    assert ortools_atsp(p, solution_limit=1)[0] >= quiet[0][0] - 1e-9
+
+
 def test_held_karp_names_a_precedence_cycle_or_an_unreachable_leg():
     p = _problem(0, 4, False)
     cyclic = ChainProblem(p.start, p.cost, (1 << 1, 1 << 0, 0, 0))  # 0 after 1 and 1 after 0
