@@ -138,6 +138,11 @@ class EpisodeRunner:
         box, the object that was carried there); kept until the occupant is moved or the carried
         object is placed at its goal."""
         self.planned_buffers: dict = {}  # buffers an episode planner promised (object id -> ResolvedGoal)
+        self.failed_buffers: list[Box3D] = []
+        """Buffer spots where a carried object did not settle (``PLACE_OFF_TARGET``), as the
+        object's box there: later buffers keep clear of them. A buffer of a seeded state is the
+        same every time it is asked for, so without them the same spot was tried until the carry
+        was abandoned (a pillow on a sofa, multi-10-po seed 1313 episode 5)."""
         self.outcome = EpisodeOutcome()
         self.wm: WorldModel | None = None
         self.current_perceiver: Perceiver | None = None
@@ -262,7 +267,7 @@ class EpisodeRunner:
         rec_pos = self.search.receptacle_positions(
             self, {r.receptacle_id: (r.centroid[0], r.centroid[1]) for r in self.receptacles})
         wm = self.wm.with_candidates({oid: tuple(r for r, _ in c) for oid, c in cands.items()})
-        res = self.collisions.resolve(self.wm, self.abandoned, self.strangers.boxes())
+        res = self.collisions.resolve(self.wm, self.abandoned, self.strangers.boxes() + self.failed_buffers)
         wm = replace(wm, objects=tuple(o for o in wm.objects if o.object_id not in self.abandoned))
 
         def state_with(skip: set[str]) -> PlanningState:
@@ -395,11 +400,17 @@ class EpisodeRunner:
         if rg is not None:
             xyz = np.asarray(rg.position, float)
             return (rg.receptacle_id, rg.surface_id), lambda: xyz, rg.yaw
-        fb = find_buffer(self.ctx, oid, self.wm.object(oid).goal.centroid[:2])
+        fb = find_buffer(self.ctx, oid, self.wm.object(oid).goal.centroid[:2], avoid=self.failed_buffers)
         if fb is None:
             return None
         xyz = np.asarray(fb[2], float)
         return (fb[0], fb[1]), lambda: xyz, 0.0
+
+    def _buffer_failed(self, oid: str, at: np.ndarray, yaw: float) -> None:
+        """Remember a buffer spot where ``oid`` did not settle; a promised one is withdrawn."""
+        size = self.wm.object(oid).goal.box.size
+        self.failed_buffers.append(Box3D(tuple(float(v) for v in at), tuple(size), float(yaw)))
+        self.planned_buffers.pop(oid, None)
 
     def _carry(self, index: int, oid: str, target: str, res: CollisionResolution | None) -> StepRecord:
         run = SkillRun(self.ctx)
@@ -417,6 +428,8 @@ class EpisodeRunner:
                 reason, failures = str(exc), (exc.result.status,)
                 occupants, at = self._occupant_seen(oid, exc.result, goal_fn)
                 self.felt.update({e.object_id: (e, at, oid) for e in occupants})
+                if target == "buffer" and exc.result.status == SkillStatus.PLACE_OFF_TARGET:
+                    self._buffer_failed(oid, np.asarray(goal_fn(), float), yaw)
         stashed = None  # where a failed carry put the object down, when on a free surface
         if reason and self.u.held_object == oid:
             stashed = stash(run, oid, self.wm.object(oid).goal.centroid[:2])
@@ -553,7 +566,8 @@ class EpisodeRunner:
             moved = f"; moved off goals: {sorted(self.strangers.cleared)}" if self.strangers.cleared else ""
             out.fail(EpisodeFailure.GOAL_MISSED, f"goal-state exploration missed {list(out.goal_missed)}{extra}{moved}")
         if not out.success and not out.error:
-            out.fail(EpisodeFailure.NOT_AT_GOAL, f"{out.num_misplaced} objects not at their goal")
+            away = ", ".join(f"{o} {d * 100:.0f} cm" for o, d in sorted(self.u.misplaced_objects().items()))
+            out.fail(EpisodeFailure.NOT_AT_GOAL, f"{out.num_misplaced} objects not at their goal ({away})")
         out.perception_s += self.ctx.perception_s - p0 + self._fused_s
         out.wall_s = time.perf_counter() - t0
         # skills: everything that is neither perception nor planning (motion, joints, physics, rendering)

@@ -446,6 +446,18 @@ class MoPORRearrangeEnv(BaseEnv):
             out[oid] = (link_T[key] @ local)[:3]
         return out
 
+    def misplaced_objects(self) -> dict[str, float]:
+        """Each object not within ``SUCCESS_THRESHOLD_M`` of its goal now (a held one counts), with
+        its distance from the goal in metres: what ``evaluate()`` counts as misplaced."""
+        pos = self.object_positions()
+        goal = self.goal_positions_now()
+        out = {}
+        for oid in pos:
+            d = float(np.linalg.norm(pos[oid] - goal[oid]))
+            if oid == self._held or d > SUCCESS_THRESHOLD_M:
+                out[oid] = d
+        return out
+
     def evaluate(self):
         pos = self.object_positions()
         goal = self.goal_positions_now()
