@@ -166,6 +166,7 @@ def kind_class_labels_of_logits(logits: torch.Tensor, min_confidence: float) -> 
     e = [np.exp(v - top) for v in lead]  # the leading kind's is 1
     ne = [n * v for n, v in zip(_KIND_SIZES, e)]
     sum_e, sum_ne = e[0] + e[1] + e[2], ne[0] + ne[1] + ne[2]
+    # the leading kind; at a near-tie it may be either, and then no bound decides the pixel
     kind = np.where(e[1] == 1.0, 1, np.where(e[2] == 1.0, 2, 0))
     # the leading kind's probability is at least 1 / (1 + the others' n * e), each kind's at most
     # its n * e / (its n * e + the others' e)

@@ -193,7 +193,8 @@ def ortools_atsp(problem: ChainProblem, time_limit_s: float | None = None, scale
     if sol is None:
         sol = routing.SolveWithParameters(params)
     if sol is None:
-        raise PlanningStateError(f"ortools_atsp: no solution for {n} chains (time limit {time_limit_s} s)")
+        limit = "" if time_limit_s is None else f" within {time_limit_s} s"
+        raise PlanningStateError(f"ortools_atsp: no solution for {n} chains{limit}")
     order = []
     idx = routing.Start(0)
     while not routing.IsEnd(idx):

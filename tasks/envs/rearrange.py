@@ -454,18 +454,13 @@ class MoPORRearrangeEnv(BaseEnv):
         out = {}
         for oid in pos:
             d = float(np.linalg.norm(pos[oid] - goal[oid]))
-            if oid == self._held or d > SUCCESS_THRESHOLD_M:
+            if oid == self._held or not d <= SUCCESS_THRESHOLD_M:
                 out[oid] = d
         return out
 
     def evaluate(self):
-        pos = self.object_positions()
-        goal = self.goal_positions_now()
-        at_goal = 0
-        for oid in pos:
-            if oid != self._held and np.linalg.norm(pos[oid] - goal[oid]) <= SUCCESS_THRESHOLD_M:
-                at_goal += 1
-        n = len(pos)
+        n = len(self.scene_builder.objects)
+        at_goal = n - len(self.misplaced_objects())
         return {
             "success": torch.tensor([at_goal == n], dtype=torch.bool),
             "num_objects_at_goal": torch.tensor([at_goal], dtype=torch.int32),
